@@ -1,0 +1,1 @@
+//! Scan cleaning: voxel downsampling, statistical outlier removal, normals.

@@ -1,0 +1,1 @@
+//! The visible skin of a design: each element's planar faces minus what other elements hide.

@@ -1,0 +1,1 @@
+//! Zones: the exterior envelope and the rooms, from a zone model or derived from the design.

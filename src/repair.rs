@@ -1,0 +1,1 @@
+//! Mesh repair: weld duplicate vertices, drop degenerate and duplicate faces.

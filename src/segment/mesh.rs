@@ -1,0 +1,1 @@
+//! Coplanar region segmentation of meshes.

@@ -1,0 +1,3 @@
+//! Segmentation into planar regions: meshes by connectivity, point clouds by region growing.
+
+pub mod mesh;

@@ -1,0 +1,1 @@
+//! Deterministic generated buildings, as-built variants and scans, with their truth.
