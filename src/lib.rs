@@ -8,16 +8,21 @@
 #![warn(missing_docs)]
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
+pub mod check;
 pub mod clean;
 pub mod cloud;
+pub mod commands;
 pub mod design;
 pub mod error;
 pub mod geom;
+pub mod judge;
+pub mod measure;
 pub mod mesh;
 pub mod progress;
 pub mod read;
 pub mod register;
 pub mod repair;
+pub mod report;
 pub mod segment;
 pub mod synth;
 pub mod write;

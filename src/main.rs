@@ -1,5 +1,228 @@
-//! The plumb command line: parses arguments, drives progress bars, maps errors to exit codes.
+//! The plumb command line: parses arguments, drives progress bars, maps errors to exit codes
+//! (0 checked and compliant, 1 checked and out of limits, 2 bad input or usage).
 
-fn main() {
-    std::process::exit(0);
+use clap::{Parser, Subcommand};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use plumb::check::{self, CheckOptions};
+use plumb::judge::Rules;
+use plumb::progress::{Progress, Silent};
+use std::collections::HashMap;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Mutex;
+
+#[derive(Parser)]
+#[command(name = "plumb", version, about = "Checks an as-built scan against its as-designed BIM")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Register the scan to the design, measure every design surface and judge it.
+    Check {
+        /// As-designed model: .obj (one group per element) or .ifc.
+        #[arg(long)]
+        design: PathBuf,
+        /// As-built capture: .las .laz .ply .e57 .xyz .txt point clouds, or .obj/.ply meshes.
+        #[arg(long)]
+        scan: PathBuf,
+        /// Output directory for report.json, surfaces.csv and the other reports.
+        #[arg(long)]
+        out: PathBuf,
+        /// Zone model: .obj whose groups z_ext* / z_in* are the envelope and the rooms.
+        #[arg(long)]
+        zones: Option<PathBuf>,
+        /// Tolerance rules: a preset name (greek-nok) or a rules file.
+        #[arg(long, default_value = "greek-nok")]
+        rules: String,
+        /// Voxel size for downsampling the scan, metres.
+        #[arg(long, default_value_t = 0.02)]
+        voxel: f64,
+        /// Hide the progress bars.
+        #[arg(long)]
+        no_progress: bool,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Print the design's visible surfaces (or a group-less mesh's coplanar regions).
+    Surfaces {
+        /// Design model (.obj) or a mesh without groups.
+        #[arg(long)]
+        design: PathBuf,
+        /// Zone model (.obj with z_ext*/z_in* groups).
+        #[arg(long)]
+        zones: Option<PathBuf>,
+        /// Print JSON: {"elements": [...], "surfaces": [...]}.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Weld duplicate vertices, drop degenerate and duplicate faces; write the result.
+    Repair {
+        /// Input mesh (.obj or .ply).
+        input: PathBuf,
+        /// Output mesh (.obj or .ply, by extension).
+        output: PathBuf,
+        /// Welding tolerance, metres.
+        #[arg(long, default_value_t = 0.001)]
+        weld_tol: f64,
+        /// Faces smaller than this are dropped, m².
+        #[arg(long, default_value_t = 1e-8)]
+        min_area: f64,
+    },
+    /// Generate the thesis case study, scan it, and check it: a complete run with no inputs.
+    Demo {
+        /// Where to write the generated inputs and the report.
+        #[arg(long, default_value = "plumb-demo")]
+        out: PathBuf,
+        /// Which as-built variant of the thesis building (1-4).
+        #[arg(long, default_value_t = 3)]
+        case: u8,
+        /// Hide the progress bars.
+        #[arg(long)]
+        no_progress: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli.cmd) {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("plumb: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(cmd: Cmd) -> anyhow::Result<u8> {
+    match cmd {
+        Cmd::Check { design, scan, out, zones, rules, voxel, no_progress, threads } => {
+            set_threads(threads)?;
+            let mut opts = CheckOptions::new(design, scan);
+            opts.zones = zones;
+            opts.rules = resolve_rules(&rules)?;
+            opts.voxel = voxel;
+            let bars = Bars::new(no_progress);
+            let outcome = check::check(&opts, bars.as_progress())?;
+            check::write_outputs(&out, &outcome.report)?;
+            drop(bars);
+            print_summary(&outcome, &out);
+            Ok(if outcome.report.summary.compliant { 0 } else { 1 })
+        }
+        Cmd::Surfaces { design, zones, json } => {
+            let text = plumb::commands::surfaces_listing(&design, zones.as_deref(), json)?;
+            print!("{text}");
+            Ok(0)
+        }
+        Cmd::Repair { input, output, weld_tol, min_area } => {
+            let summary = plumb::commands::repair_file(&input, &output, weld_tol, min_area)?;
+            println!("{summary}");
+            Ok(0)
+        }
+        Cmd::Demo { out, case, no_progress } => {
+            let bars = Bars::new(no_progress);
+            let demo = plumb::commands::run_demo(&out, case, bars.as_progress())?;
+            drop(bars);
+            print_summary(&demo.outcome, &out.join("report"));
+            println!("{}", demo.truth_line);
+            Ok(0)
+        }
+    }
+}
+
+fn set_threads(threads: Option<usize>) -> anyhow::Result<()> {
+    if let Some(n) = threads {
+        if n == 0 {
+            anyhow::bail!("--threads must be at least 1");
+        }
+        rayon::ThreadPoolBuilder::new().num_threads(n).build_global()?;
+    }
+    Ok(())
+}
+
+fn resolve_rules(name: &str) -> anyhow::Result<Rules> {
+    Rules::preset(name).ok_or_else(|| anyhow::anyhow!("unknown rules '{name}': presets are {}", Rules::preset_names().join(", ")))
+}
+
+fn print_summary(o: &check::CheckOutcome, out: &std::path::Path) {
+    let r = &o.report;
+    let s = &r.summary;
+    println!(
+        "registration: rmse {:.1} mm, fitness {:.2}, {} iterations",
+        r.registration.rmse_m * 1000.0,
+        r.registration.fitness,
+        r.registration.iterations
+    );
+    println!(
+        "surfaces: {} in design, {} matched, {} out of limits ({} exterior, {} interior), {} undecidable, {} not found, {} insufficient coverage",
+        s.surfaces, s.matched, s.out_of_limits, s.exterior_out_of_limits, s.interior_out_of_limits, s.undecidable, s.not_found, s.insufficient_coverage
+    );
+    let times: Vec<String> = o.timings.iter().map(|(n, t)| format!("{n} {t:.2}s")).collect();
+    println!("stages: {}", times.join(", "));
+    println!("verdict: {}", if s.compliant { "COMPLIANT" } else { "OUT OF LIMITS" });
+    println!("report: {}", out.join("report.json").display());
+}
+
+/// indicatif bars, one per stage; hidden when stderr is not a terminal or with --no-progress.
+struct Bars {
+    multi: Option<MultiProgress>,
+    bars: Mutex<HashMap<String, ProgressBar>>,
+}
+
+impl Bars {
+    fn new(no_progress: bool) -> Self {
+        let show = !no_progress && std::io::stderr().is_terminal();
+        let multi = show.then(|| MultiProgress::with_draw_target(ProgressDrawTarget::stderr()));
+        Bars { multi, bars: Mutex::new(HashMap::new()) }
+    }
+
+    fn as_progress(&self) -> &dyn Progress {
+        if self.multi.is_some() {
+            self
+        } else {
+            &Silent
+        }
+    }
+}
+
+impl Progress for Bars {
+    fn start(&self, stage: &str, total: Option<u64>) {
+        let Some(multi) = &self.multi else { return };
+        let bar = match total {
+            Some(t) => ProgressBar::new(t).with_style(
+                ProgressStyle::with_template("{prefix:>9} [{bar:30}] {human_pos}/{human_len} {per_sec} eta {eta}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar())
+                    .progress_chars("=> "),
+            ),
+            None => ProgressBar::new_spinner().with_style(
+                ProgressStyle::with_template("{prefix:>9} {spinner} {human_pos} {per_sec}").unwrap_or_else(|_| ProgressStyle::default_spinner()),
+            ),
+        };
+        let bar = multi.add(bar.with_prefix(stage.to_string()));
+        if let Ok(mut m) = self.bars.lock() {
+            m.insert(stage.to_string(), bar);
+        }
+    }
+
+    fn advance(&self, stage: &str, done: u64) {
+        if let Some(b) = self.bars.lock().ok().and_then(|m| m.get(stage).cloned()) {
+            b.inc(done);
+        }
+    }
+
+    fn finish(&self, stage: &str) {
+        if let Some(b) = self.bars.lock().ok().and_then(|m| m.get(stage).cloned()) {
+            b.finish();
+        }
+    }
+
+    fn note(&self, msg: &str) {
+        if let Some(m) = &self.multi {
+            let _ = m.println(msg);
+        }
+    }
 }

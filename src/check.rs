@@ -1,0 +1,337 @@
+//! The check pipeline: the one entry point that the CLI, the tests and the benches call.
+//!
+//! Two branches run at once: the scan streams through the voxel grid on one thread while the
+//! design is prepared (repair, visible surfaces, zones, registration target) on another; then
+//! registration, segmentation, matching, measurement and judging run on the joined data.
+
+use crate::cloud::{PointChunk, PointCloud};
+use crate::design::{zones, Design, Surface};
+use crate::error::{Error, Result};
+use crate::geom::{iso_to_rows, Isometry3};
+use crate::judge::{self, Rules, Verdict};
+use crate::measure::{self, MeasureOptions, Measurement};
+use crate::mesh::Mesh;
+use crate::progress::Progress;
+use crate::read::{self, Scan};
+use crate::report::{self, ProcessingInfo, Report, Status, Summary, SurfaceReport};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What to check and how.
+#[derive(Debug, Clone)]
+pub struct CheckOptions {
+    /// The as-designed model (`.obj`, later `.ifc`).
+    pub design: PathBuf,
+    /// The as-built capture.
+    pub scan: PathBuf,
+    /// Optional zone model (`.obj` with `z_ext*`/`z_in*` groups).
+    pub zones: Option<PathBuf>,
+    /// Tolerance rules.
+    pub rules: Rules,
+    /// Voxel size for downsampling, metres.
+    pub voxel: f64,
+}
+
+impl CheckOptions {
+    /// Options with the defaults: `greek-nok` rules, 2 cm voxels.
+    pub fn new(design: impl Into<PathBuf>, scan: impl Into<PathBuf>) -> Self {
+        CheckOptions {
+            design: design.into(),
+            scan: scan.into(),
+            zones: None,
+            rules: Rules::preset("greek-nok").unwrap_or(Rules { name: "greek-nok".into(), tolerance: judge::Tolerance::GREEK_NOK }),
+            voxel: 0.02,
+        }
+    }
+}
+
+/// A finished check: the report and how long each stage took (timings stay out of the report
+/// so that it is byte-identical across runs and thread counts).
+#[derive(Debug, Clone)]
+pub struct CheckOutcome {
+    /// The report.
+    pub report: Report,
+    /// Stage name and seconds.
+    pub timings: Vec<(&'static str, f64)>,
+}
+
+/// The design side, prepared: elements, surfaces with zones.
+#[derive(Debug, Clone)]
+pub struct PreparedDesign {
+    /// The elements.
+    pub design: Design,
+    /// Visible surfaces, zones assigned.
+    pub surfaces: Vec<Surface>,
+}
+
+/// Reads a design and computes its visible surfaces and zones.
+pub fn prepare_design(path: &Path, zones_path: Option<&Path>) -> Result<PreparedDesign> {
+    let design = read_design(path)?;
+    let mut surfaces = crate::design::surfaces::visible_surfaces(&design, &Default::default());
+    if surfaces.is_empty() {
+        return Err(Error::unusable(path, "the design has no visible planar surfaces"));
+    }
+    let zone_list = match zones_path {
+        Some(z) => {
+            let m = read::read_mesh(z)?;
+            Some(zones::zones_from_mesh(&m.mesh)?)
+        }
+        None => None,
+    };
+    zones::assign_zones(&design, &mut surfaces, zone_list.as_deref());
+    Ok(PreparedDesign { design, surfaces })
+}
+
+/// Reads a design file into elements (OBJ groups), after repairing each element's mesh.
+pub fn read_design(path: &Path) -> Result<Design> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
+    match ext.as_str() {
+        "obj" => {
+            let read = read::obj::read_obj(path)?;
+            if read.mesh.faces.is_empty() {
+                return Err(Error::input(path, None, "the design has no faces"));
+            }
+            let (mesh, _) = crate::repair::repair(&read.mesh, &Default::default());
+            let design = Design::from_mesh(&mesh);
+            if design.elements.is_empty() {
+                return Err(Error::input(path, None, "the design has no elements with faces"));
+            }
+            Ok(design)
+        }
+        "ifc" => Err(Error::format(path, "IFC designs are not supported yet; export the model to OBJ with one group per element")),
+        _ => Err(Error::format(path, "design must be .obj (one group per element) or .ifc")),
+    }
+}
+
+/// The scan, streamed through the voxel grid: a downsampled cloud in a local frame.
+#[derive(Debug, Clone)]
+pub struct VoxelisedScan {
+    /// Voxel centroids.
+    pub cloud: PointCloud,
+    /// Points read (or sampled on a mesh scan).
+    pub points_read: u64,
+    /// Repair summary when the scan was a mesh.
+    pub mesh_repair: Option<String>,
+}
+
+/// Streams a scan file chunk by chunk into a voxel grid; meshes are repaired and sampled.
+pub fn voxelise_scan(path: &Path, voxel: f64, progress: &dyn Progress) -> Result<VoxelisedScan> {
+    const CHUNK: usize = 1 << 16;
+    let mut grid = crate::clean::voxel::VoxelGrid::new(voxel);
+    let mut chunk = PointChunk::default();
+    let mut points_read = 0u64;
+    let mut mesh_repair = None;
+    match read::open_scan(path)? {
+        Scan::Points(mut src) => {
+            progress.start("read", src.total_hint());
+            loop {
+                chunk.clear();
+                let n = src.read_chunk(CHUNK, &mut chunk)?;
+                if n == 0 {
+                    break;
+                }
+                points_read += n as u64;
+                grid.add_chunk(&chunk);
+                progress.advance("read", n as u64);
+            }
+            progress.finish("read");
+        }
+        Scan::Mesh(m) => {
+            let (mesh, stats) = crate::repair::repair(&m.mesh, &Default::default());
+            mesh_repair = Some(stats.to_string());
+            progress.start("read", None);
+            for_mesh_samples(&mesh, voxel / 2.0, CHUNK, &mut chunk, |c| {
+                points_read += c.len() as u64;
+                grid.add_chunk(c);
+                progress.advance("read", c.len() as u64);
+            });
+            progress.finish("read");
+        }
+    }
+    if points_read == 0 {
+        return Err(Error::unusable(path, "the scan has no points"));
+    }
+    Ok(VoxelisedScan { cloud: grid.finish(), points_read, mesh_repair })
+}
+
+/// Samples a mesh's triangles on a regular barycentric lattice at `spacing`, chunk by chunk:
+/// deterministic, and dense enough that every voxel on the surface is hit.
+fn for_mesh_samples(mesh: &Mesh, spacing: f64, chunk_len: usize, chunk: &mut PointChunk, mut emit: impl FnMut(&PointChunk)) {
+    chunk.clear();
+    let tri = mesh.triangulated();
+    for f in &tri.faces {
+        let [a, b, c] = [0, 1, 2].map(|k| tri.positions[f.vertices[k] as usize]);
+        let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
+        let n = ((longest / spacing).ceil() as usize).clamp(1, 4096);
+        for i in 0..=n {
+            for j in 0..=(n - i) {
+                let (s, t) = (i as f64 / n as f64, j as f64 / n as f64);
+                chunk.positions.push(a + (b - a) * s + (c - a) * t);
+                if chunk.positions.len() >= chunk_len {
+                    emit(chunk);
+                    chunk.clear();
+                }
+            }
+        }
+    }
+    if !chunk.is_empty() {
+        emit(chunk);
+        chunk.clear();
+    }
+}
+
+/// Runs the whole check (no files written; see [`write_outputs`]).
+pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcome> {
+    if !(opts.voxel > 0.0 && opts.voxel <= 0.5) {
+        return Err(Error::Usage(format!("--voxel must be in (0, 0.5] m, got {}", opts.voxel)));
+    }
+    let mut timings = Vec::new();
+    let t0 = Instant::now();
+    // The design is prepared while the scan streams in (the slow, decode-bound part).
+    let (design, scan) = std::thread::scope(|s| {
+        let d = s.spawn(|| {
+            let t = Instant::now();
+            prepare_design(&opts.design, opts.zones.as_deref()).map(|d| (d, t.elapsed().as_secs_f64()))
+        });
+        let scan = voxelise_scan(&opts.scan, opts.voxel, progress);
+        let design = d.join().unwrap_or_else(|_| Err(Error::Usage("design preparation failed".into())));
+        (design, scan)
+    });
+    let (design, t_design) = design?;
+    let scan = scan?;
+    timings.push(("design", t_design));
+    timings.push(("read+voxel", t0.elapsed().as_secs_f64()));
+
+    let t = Instant::now();
+    progress.start("clean", Some(scan.cloud.len() as u64));
+    let (cloud, clean_stats) = crate::clean::clean(scan.cloud, &crate::clean::CleanOptions { voxel: opts.voxel, ..Default::default() });
+    progress.finish("clean");
+    if cloud.len() < 100 {
+        return Err(Error::unusable(&opts.scan, format!("only {} usable points after cleaning", cloud.len())));
+    }
+    timings.push(("clean", t.elapsed().as_secs_f64()));
+
+    let t = Instant::now();
+    progress.start("register", None);
+    let target = crate::register::sample_surfaces(&design.surfaces, 0.02);
+    let reg = crate::register::register(&cloud, &target, &Default::default()).map_err(|e| match e {
+        Error::Usage(m) => Error::unusable(&opts.scan, m),
+        e => e,
+    })?;
+    progress.finish("register");
+    timings.push(("register", t.elapsed().as_secs_f64()));
+
+    // Everything downstream works in the design frame.
+    let local = reg.local_transform;
+    let registered = transform_cloud(&cloud, &local);
+
+    let t = Instant::now();
+    progress.start("segment", Some(registered.len() as u64));
+    let regions = crate::segment::cloud::grow_regions(&registered, &crate::segment::cloud::RegionOptions { radius: 2.5 * opts.voxel, ..Default::default() });
+    progress.finish("segment");
+    timings.push(("segment", t.elapsed().as_secs_f64()));
+
+    let t = Instant::now();
+    let matching = crate::matching::match_surfaces(&design.surfaces, &registered, &regions, &Default::default());
+    timings.push(("match", t.elapsed().as_secs_f64()));
+
+    let t = Instant::now();
+    let assigned: Vec<Vec<u32>> = matching.per_surface.iter().map(|m| m.as_ref().map(|m| m.points.clone()).unwrap_or_default()).collect();
+    let mopts = MeasureOptions { spacing: opts.voxel, ..Default::default() };
+    let measurements = measure::measure_all(&design.surfaces, &registered, &assigned, &mopts);
+    timings.push(("measure", t.elapsed().as_secs_f64()));
+
+    let surfaces: Vec<SurfaceReport> = design
+        .surfaces
+        .iter()
+        .zip(&matching.per_surface)
+        .zip(&measurements)
+        .map(|((s, m), meas)| judge_surface(&design.design, s, m.as_ref(), meas.as_ref(), &opts.rules, &mopts))
+        .collect();
+    let summary = Summary::from_surfaces(&surfaces, matching.unmatched_regions.len());
+    let report = Report {
+        schema: report::SCHEMA,
+        design: report::DesignInfo { path: opts.design.display().to_string(), elements: design.design.elements.len(), surfaces: design.surfaces.len() },
+        scan: report::ScanInfo { path: opts.scan.display().to_string(), points_read: scan.points_read, points_used: registered.len() as u64 },
+        registration: report::RegistrationInfo {
+            transform: iso_to_rows(&reg.transform).map(|r| r.map(report::r6)),
+            rmse_m: report::r6(reg.rmse_m),
+            fitness: report::r6(reg.fitness),
+            iterations: reg.iterations,
+        },
+        surfaces,
+        summary,
+        rules: report::RulesInfo { name: opts.rules.name.clone(), abs_m: opts.rules.tolerance.abs_m, rel_pct: opts.rules.tolerance.rel * 100.0 },
+        processing: ProcessingInfo {
+            voxel_m: opts.voxel,
+            outliers_removed: clean_stats.outliers_removed as u64,
+            regions: regions.len(),
+            scan_mesh_repair: scan.mesh_repair,
+        },
+    };
+    Ok(CheckOutcome { report, timings })
+}
+
+fn transform_cloud(cloud: &PointCloud, iso: &Isometry3<f64>) -> PointCloud {
+    PointCloud {
+        frame: Default::default(),
+        positions: cloud.positions.iter().map(|p| iso * p).collect(),
+        normals: cloud.normals.iter().map(|n| iso.rotation * n).collect(),
+    }
+}
+
+fn judge_surface(
+    design: &Design,
+    s: &Surface,
+    m: Option<&crate::matching::SurfaceMatch>,
+    meas: Option<&Measurement>,
+    rules: &Rules,
+    mopts: &MeasureOptions,
+) -> SurfaceReport {
+    let mut r = report::design_surface_report(design, s);
+    let (Some(m), Some(meas)) = (m, meas) else {
+        if let Some(m) = m {
+            r.scan_region = Some(m.region_label.clone());
+            r.match_distance_m = Some(report::r6(m.distance));
+            r.status = Status::InsufficientCoverage;
+        }
+        return r;
+    };
+    r.scan_region = Some(m.region_label.clone());
+    r.match_distance_m = Some(report::r6(m.distance));
+    r.coverage = Some(report::r6(meas.coverage));
+    r.offset_m = Some(report::r6(meas.offset));
+    let design_dims = s.dims();
+    r.built_dims_m = Some(meas.built.map(|b| b.map(report::r6)));
+    r.delta_m = Some([0, 1].map(|k| meas.built[k].map(|b| report::r6(b - design_dims[k]))));
+    r.delta_pct = Some([0, 1].map(|k| meas.built[k].filter(|_| design_dims[k] > 0.0).map(|b| report::r6((b - design_dims[k]) / design_dims[k] * 100.0))));
+    r.uncertainty_m = Some(meas.uncertainty.map(report::r6));
+    r.ends = Some(meas.ends);
+    if meas.coverage < mopts.min_coverage || meas.built.iter().all(Option::is_none) {
+        r.status = Status::InsufficientCoverage;
+        return r;
+    }
+    let sides: Vec<judge::SideJudgement> = (0..2)
+        .map(|k| match meas.built[k] {
+            Some(b) => judge::judge_side(&rules.tolerance, design_dims[k], b, meas.uncertainty[k]),
+            None => judge::SideJudgement { verdict: Verdict::Undecidable, foul: 0, foul_raw: 0 },
+        })
+        .collect();
+    let j = judge::combine(&sides);
+    r.foul = Some(j.foul);
+    r.status = match j.verdict {
+        Verdict::Ok => Status::Ok,
+        Verdict::Undecidable => Status::Undecidable,
+        Verdict::OutOfLimits => Status::OutOfLimits,
+    };
+    r
+}
+
+/// Writes `report.json` and `surfaces.csv` into `out` (created if missing). Each file is written
+/// atomically, and nothing is written before the whole check has succeeded.
+pub fn write_outputs(out: &Path, report: &Report) -> Result<()> {
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    report::json::write_report(&out.join("report.json"), report)?;
+    report::csv::write_surfaces_csv(&out.join("surfaces.csv"), report)?;
+    Ok(())
+}

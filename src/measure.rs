@@ -1,0 +1,666 @@
+//! Measurement: built dimensions, deviations, plane offset and coverage of each matched surface.
+//!
+//! Side lengths are measured in the surface's own fitted plane, so that a small registration
+//! error cannot create a deviation, and they never depend on translation. Each end of a side is
+//! located one of two ways:
+//! - by the scan points themselves, when the end is an observed edge (the points stop along a
+//!   straight line across the surface);
+//! - by the built plane of the design surface that bounds it (the slab under a wall, the column
+//!   beside it), when that surface was observed. This is the only way to find an end where the
+//!   surface continues flush into another element's coplanar face (the seam is invisible to a
+//!   scanner), and it recovers ends that lie in a scan shadow.
+//! An end found neither way leaves its side unmeasured: occlusion is not a short side.
+
+use crate::cloud::PointCloud;
+use crate::design::Surface;
+use crate::geom::{Plane, Point2, Point3, UnitVector3, Vector3};
+use nalgebra::{Matrix3, SymmetricEigen};
+
+/// Tuning of the measurement; the defaults suit 1–2 cm voxel clouds with a few mm of noise.
+#[derive(Debug, Clone, Copy)]
+pub struct MeasureOptions {
+    /// Point spacing of the cloud (the voxel size), metres.
+    pub spacing: f64,
+    /// Below this observed fraction of its area a surface is `insufficient_coverage`.
+    pub min_coverage: f64,
+    /// Fewest points a surface needs for a plane fit.
+    pub min_points: usize,
+    /// An observed edge and a bounding plane agreeing within this are the same end, metres.
+    pub agree_tol: f64,
+}
+
+impl Default for MeasureOptions {
+    fn default() -> Self {
+        MeasureOptions { spacing: 0.02, min_coverage: 0.2, min_points: 20, agree_tol: 0.03 }
+    }
+}
+
+/// How an end of a side was located.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndSource {
+    /// From the points: an observed edge.
+    Edge,
+    /// From the built plane of the bounding design surface.
+    BoundingPlane,
+    /// Not observed (scan shadow, or a flush seam whose bounding surface was not seen).
+    Unobserved,
+}
+
+/// The measurement of one matched design surface.
+#[derive(Debug, Clone)]
+pub struct Measurement {
+    /// Fitted plane of the built surface (normal oriented like the design's).
+    pub plane: Plane,
+    /// Points used.
+    pub points: usize,
+    /// RMS distance of the points from the fitted plane, metres.
+    pub rms: f64,
+    /// Signed distance of the built plane from the design plane along the design normal.
+    pub offset: f64,
+    /// Observed fraction of the design surface's visible area.
+    pub coverage: f64,
+    /// Built length per side, `None` when an end was not observed.
+    pub built: [Option<f64>; 2],
+    /// Expanded uncertainty (k = 2) of each side's built length, metres.
+    pub uncertainty: [f64; 2],
+    /// How each end was found: `[[u_min, u_max], [v_min, v_max]]`.
+    pub ends: [[EndSource; 2]; 2],
+}
+
+/// A plane fitted to points, with its quality.
+#[derive(Debug, Clone, Copy)]
+pub struct PlaneFit {
+    /// The plane, normal oriented towards `orient`.
+    pub plane: Plane,
+    /// Centroid of the inliers.
+    pub centroid: Point3<f64>,
+    /// RMS residual of the inliers.
+    pub rms: f64,
+    /// Number of inliers.
+    pub inliers: usize,
+}
+
+/// Least-squares plane through points, refitted twice without points beyond 3 robust sigmas.
+pub fn fit_plane(points: &[Point3<f64>], orient: &UnitVector3<f64>) -> Option<PlaneFit> {
+    let mut keep: Vec<Point3<f64>> = points.to_vec();
+    let mut fit = pca_plane(&keep, orient)?;
+    for _ in 0..2 {
+        let mut r: Vec<f64> = keep.iter().map(|p| fit.plane.signed_distance(p).abs()).collect();
+        r.sort_by(f64::total_cmp);
+        let mad = r[r.len() / 2] * 1.4826;
+        let cut = (3.0 * mad).max(0.002);
+        let next: Vec<Point3<f64>> = keep.iter().copied().filter(|p| fit.plane.signed_distance(p).abs() <= cut).collect();
+        if next.len() < 3 || next.len() == keep.len() {
+            break;
+        }
+        keep = next;
+        fit = pca_plane(&keep, orient)?;
+    }
+    Some(fit)
+}
+
+fn pca_plane(points: &[Point3<f64>], orient: &UnitVector3<f64>) -> Option<PlaneFit> {
+    if points.len() < 3 {
+        return None;
+    }
+    let n = points.len() as f64;
+    let c = points.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / n;
+    let mut cov = Matrix3::zeros();
+    for p in points {
+        let d = p.coords - c;
+        cov += d * d.transpose();
+    }
+    let eig = SymmetricEigen::new(cov / n);
+    // SymmetricEigen does not sort: pick the smallest eigenvalue explicitly.
+    let (i, _) = eig.eigenvalues.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1))?;
+    let mut normal: Vector3<f64> = eig.eigenvectors.column(i).into_owned();
+    if normal.dot(orient) < 0.0 {
+        normal = -normal;
+    }
+    let normal = UnitVector3::try_new(normal, 1e-12)?;
+    let centroid = Point3::from(c);
+    let plane = Plane::from_point_normal(&centroid, normal);
+    let rms = (points.iter().map(|p| plane.signed_distance(p).powi(2)).sum::<f64>() / n).sqrt();
+    Some(PlaneFit { plane, centroid, rms, inliers: points.len() })
+}
+
+/// What the design says about one end of one side of a surface.
+#[derive(Debug, Clone, Default)]
+struct EndInfo {
+    /// Design coordinate of the end along the side's axis.
+    design: f64,
+    /// Bands (along the other axis) whose design extreme is this end: (lo, hi).
+    bands: Vec<(f64, f64)>,
+    /// The surface continues flush into a coplanar surface of another element here.
+    flush: bool,
+    /// Surfaces whose planes bound this end.
+    bounding: Vec<usize>,
+}
+
+/// Precomputed design-side geometry of every end of every surface.
+#[derive(Debug, Clone)]
+pub struct EndModel {
+    ends: Vec<[[EndInfo; 2]; 2]>,
+}
+
+const PLANE_TOL: f64 = 0.003;
+
+impl EndModel {
+    /// Works out, for each surface side end, its end bands, flush seams and bounding surfaces.
+    pub fn new(surfaces: &[Surface]) -> Self {
+        let ends = surfaces.iter().enumerate().map(|(i, s)| end_infos(i, s, surfaces)).collect();
+        EndModel { ends }
+    }
+}
+
+fn end_infos(i: usize, s: &Surface, all: &[Surface]) -> [[EndInfo; 2]; 2] {
+    let mut out: [[EndInfo; 2]; 2] = Default::default();
+    for axis in 0..2 {
+        let other = 1 - axis;
+        let [lo, hi] = s.extent[other];
+        let nb = (((hi - lo) / 0.25).round() as usize).clamp(3, 12);
+        let bands: Vec<(f64, f64)> = (0..nb)
+            .map(|k| {
+                let a = lo + (hi - lo) * k as f64 / nb as f64;
+                let b = lo + (hi - lo) * (k + 1) as f64 / nb as f64;
+                (a, b)
+            })
+            .collect();
+        for (e, end) in out[axis].iter_mut().enumerate() {
+            let design = s.extent[axis][e];
+            let is_max = e == 1;
+            end.design = design;
+            end.bands = bands
+                .iter()
+                .copied()
+                .filter(|&(a, b)| {
+                    ring_extreme_in_band(&s.rings[..1.min(s.rings.len())], axis, a, b, is_max)
+                        .is_some_and(|x| (x - design).abs() < 0.01)
+                })
+                .collect();
+            let p0 = s.frame.to_3d(&axis_point(axis, design, lo));
+            let p1 = s.frame.to_3d(&axis_point(axis, design, hi));
+            let dir = if axis == 0 { s.frame.u } else { s.frame.v };
+            for (j, t) in all.iter().enumerate() {
+                if j == i {
+                    continue;
+                }
+                let tn = t.frame.normal;
+                let tp = t.frame.plane();
+                let near = segment_near_surface(&p0, &p1, t, 0.05);
+                if !near {
+                    continue;
+                }
+                if tn.dot(&s.frame.normal) > 0.999 && (tp.signed_distance(&p0)).abs() < PLANE_TOL {
+                    // Coplanar, same side: a seam if t's polygon reaches the end line.
+                    if flush_at(s, t, axis, design) {
+                        end.flush = true;
+                    }
+                } else if tn.dot(&dir).abs() > 10f64.to_radians().cos()
+                    && tp.signed_distance(&p0).abs() < PLANE_TOL
+                    && tp.signed_distance(&p1).abs() < PLANE_TOL
+                {
+                    end.bounding.push(j);
+                }
+            }
+        }
+    }
+    out
+}
+
+fn axis_point(axis: usize, along: f64, across: f64) -> Point2<f64> {
+    if axis == 0 {
+        Point2::new(along, across)
+    } else {
+        Point2::new(across, along)
+    }
+}
+
+/// True when surface `t` comes within `d` of the 3D segment p0-p1 (checked on t's polygon edges).
+fn segment_near_surface(p0: &Point3<f64>, p1: &Point3<f64>, t: &Surface, d: f64) -> bool {
+    let q0 = t.frame.to_2d(p0);
+    let q1 = t.frame.to_2d(p1);
+    let h0 = t.frame.height(p0);
+    let h1 = t.frame.height(p1);
+    if h0.abs() > d && h1.abs() > d && h0.signum() == h1.signum() {
+        return false;
+    }
+    // Distance in t's plane between the projected segment and t's polygon (inside counts as 0).
+    let Some(outer) = t.rings.first() else { return false };
+    if point_in_ring(outer, &q0) || point_in_ring(outer, &q1) {
+        return true;
+    }
+    (0..outer.len()).any(|k| seg_seg_dist(&q0, &q1, &outer[k], &outer[(k + 1) % outer.len()]) <= d)
+}
+
+/// True when coplanar surface `t` touches `s`'s end line `axis = design` from beyond it.
+fn flush_at(s: &Surface, t: &Surface, axis: usize, design: f64) -> bool {
+    let Some(outer) = t.rings.first() else { return false };
+    let pts: Vec<Point2<f64>> = outer.iter().map(|q| s.frame.to_2d(&t.frame.to_3d(q))).collect();
+    let other = 1 - axis;
+    let [lo, hi] = s.extent[other];
+    let (mn, mx) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[axis]), b.max(p[axis])));
+    let (omn, omx) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[other]), b.max(p[other])));
+    let touches = (mn - design).abs() < PLANE_TOL || (mx - design).abs() < PLANE_TOL;
+    touches && omx > lo + 0.01 && omn < hi - 0.01
+}
+
+/// The extreme coordinate along `axis` of the rings' parts inside the band `lo..hi` of the other axis.
+pub fn ring_extreme_in_band(rings: &[Vec<Point2<f64>>], axis: usize, lo: f64, hi: f64, max: bool) -> Option<f64> {
+    let other = 1 - axis;
+    let mut best: Option<f64> = None;
+    let mut take = |x: f64| {
+        best = Some(match best {
+            None => x,
+            Some(b) if max => b.max(x),
+            Some(b) => b.min(x),
+        })
+    };
+    for ring in rings {
+        for k in 0..ring.len() {
+            let a = ring[k];
+            let b = ring[(k + 1) % ring.len()];
+            let (ta, tb) = (a[other], b[other]);
+            // Clip the edge to the band in the other coordinate.
+            let (t0, t1) = if (tb - ta).abs() < 1e-15 {
+                if ta < lo || ta > hi {
+                    continue;
+                }
+                (0.0, 1.0)
+            } else {
+                let s0 = (lo - ta) / (tb - ta);
+                let s1 = (hi - ta) / (tb - ta);
+                let (s0, s1) = (s0.min(s1).max(0.0), s0.max(s1).min(1.0));
+                if s0 > s1 {
+                    continue;
+                }
+                (s0, s1)
+            };
+            take(a[axis] + (b[axis] - a[axis]) * t0);
+            take(a[axis] + (b[axis] - a[axis]) * t1);
+        }
+    }
+    best
+}
+
+/// Even-odd point-in-polygon for one ring.
+pub fn point_in_ring(ring: &[Point2<f64>], p: &Point2<f64>) -> bool {
+    let mut inside = false;
+    let n = ring.len();
+    for k in 0..n {
+        let a = ring[k];
+        let b = ring[(k + n - 1) % n];
+        if (a.y > p.y) != (b.y > p.y) && p.x < (b.x - a.x) * (p.y - a.y) / (b.y - a.y) + a.x {
+            inside = !inside;
+        }
+    }
+    inside
+}
+
+/// True when `p` lies inside the outer ring and outside every hole.
+pub fn point_in_surface(rings: &[Vec<Point2<f64>>], p: &Point2<f64>) -> bool {
+    let mut it = rings.iter();
+    match it.next() {
+        Some(outer) if point_in_ring(outer, p) => !it.any(|h| point_in_ring(h, p)),
+        _ => false,
+    }
+}
+
+fn seg_seg_dist(a0: &Point2<f64>, a1: &Point2<f64>, b0: &Point2<f64>, b1: &Point2<f64>) -> f64 {
+    let cross = |o: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>| (a - o).perp(&(b - o));
+    let d1 = cross(b0, b1, a0);
+    let d2 = cross(b0, b1, a1);
+    let d3 = cross(a0, a1, b0);
+    let d4 = cross(a0, a1, b1);
+    if ((d1 > 0.0) != (d2 > 0.0)) && ((d3 > 0.0) != (d4 > 0.0)) {
+        return 0.0;
+    }
+    pt_seg(a0, b0, b1).min(pt_seg(a1, b0, b1)).min(pt_seg(b0, a0, a1)).min(pt_seg(b1, a0, a1))
+}
+
+fn pt_seg(p: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>) -> f64 {
+    let ab = b - a;
+    let l2 = ab.norm_squared();
+    let t = if l2 < 1e-30 { 0.0 } else { ((p - a).dot(&ab) / l2).clamp(0.0, 1.0) };
+    (p - (a + ab * t)).norm()
+}
+
+/// Per-surface plane fits (first pass: bounding planes need every surface's built plane).
+pub fn fit_planes(surfaces: &[Surface], cloud: &PointCloud, assigned: &[Vec<u32>], opts: &MeasureOptions) -> Vec<Option<PlaneFit>> {
+    surfaces
+        .iter()
+        .zip(assigned)
+        .map(|(s, idx)| {
+            if idx.len() < opts.min_points {
+                return None;
+            }
+            let pts: Vec<Point3<f64>> = idx.iter().filter_map(|&i| cloud.positions.get(i as usize).copied()).collect();
+            let fit = fit_plane(&pts, &s.frame.normal)?;
+            // A fit tilted far from the design is another surface's points, not this one.
+            (fit.plane.normal.dot(&s.frame.normal) > 20f64.to_radians().cos()).then_some(fit)
+        })
+        .collect()
+}
+
+/// Measures every surface that has assigned points; `None` for the others.
+pub fn measure_all(surfaces: &[Surface], cloud: &PointCloud, assigned: &[Vec<u32>], opts: &MeasureOptions) -> Vec<Option<Measurement>> {
+    let model = EndModel::new(surfaces);
+    let fits = fit_planes(surfaces, cloud, assigned, opts);
+    (0..surfaces.len())
+        .map(|i| measure_one(i, surfaces, cloud, &assigned[i], &fits, &model, opts))
+        .collect()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn measure_one(
+    i: usize,
+    surfaces: &[Surface],
+    cloud: &PointCloud,
+    idx: &[u32],
+    fits: &[Option<PlaneFit>],
+    model: &EndModel,
+    opts: &MeasureOptions,
+) -> Option<Measurement> {
+    let s = &surfaces[i];
+    let fit = fits[i]?;
+    let n = s.frame.normal;
+    // The built frame: the design frame moved onto the built plane, axes projected into it, so
+    // that built coordinates compare with the design's and translation cancels in lengths.
+    let nb = fit.plane.normal;
+    let denom = nb.dot(&n);
+    let t = (fit.plane.offset - nb.dot(&s.frame.origin.coords)) / denom;
+    let origin = s.frame.origin + n.into_inner() * t;
+    let u = UnitVector3::new_normalize(s.frame.u.into_inner() - nb.into_inner() * s.frame.u.dot(&nb));
+    let v = UnitVector3::new_normalize(nb.cross(&u) * nb.cross(&u).dot(&s.frame.v).signum());
+    let frame = crate::geom::PlaneFrame { origin, u, v, normal: nb };
+    let pts2: Vec<Point2<f64>> = idx
+        .iter()
+        .filter_map(|&k| cloud.positions.get(k as usize))
+        .filter(|p| fit.plane.signed_distance(p).abs() <= (4.0 * fit.rms).max(0.01))
+        .map(|p| frame.to_2d(p))
+        .collect();
+    let offset = centroid_offset(s, &fit);
+    let coverage = coverage(s, &pts2, opts.spacing);
+    let mut built = [None, None];
+    let mut unc = [0.0; 2];
+    let mut ends = [[EndSource::Unobserved; 2]; 2];
+    let sigma_pt = fit.rms.max(0.5e-3);
+    for axis in 0..2 {
+        let mut pos = [0.0; 2];
+        let mut sig = [0.0; 2];
+        for e in 0..2 {
+            let info = &model.ends[i][axis][e];
+            let edge = observed_edge(&pts2, axis, e == 1, info, opts);
+            let bound = bounding_position(s, &frame, axis, info, surfaces, fits);
+            let pick = match (edge, bound, info.flush) {
+                (_, Some(b), true) => Some((b, EndSource::BoundingPlane)),
+                (None, Some(b), false) => Some((b, EndSource::BoundingPlane)),
+                (Some(x), Some(b), false) if (x.0 - b.0).abs() <= opts.agree_tol => Some((b, EndSource::BoundingPlane)),
+                (Some(x), _, false) => Some((x, EndSource::Edge)),
+                _ => None,
+            };
+            match pick {
+                Some(((p, sg), src)) => {
+                    pos[e] = p;
+                    sig[e] = sg.max(sigma_pt / 4.0);
+                    ends[axis][e] = src;
+                }
+                None => ends[axis][e] = EndSource::Unobserved,
+            }
+        }
+        if ends[axis].iter().all(|s| *s != EndSource::Unobserved) {
+            built[axis] = Some(pos[1] - pos[0]);
+            unc[axis] = 2.0 * (sig[0] * sig[0] + sig[1] * sig[1]).sqrt();
+        }
+    }
+    Some(Measurement { plane: fit.plane, points: fit.inliers, rms: fit.rms, offset, coverage, built, uncertainty: unc, ends })
+}
+
+/// Signed offset of the built plane from the design plane, at the design centroid.
+fn centroid_offset(s: &Surface, fit: &PlaneFit) -> f64 {
+    let n = s.frame.normal;
+    let nb = fit.plane.normal;
+    (fit.plane.offset - nb.dot(&s.centroid.coords)) / nb.dot(&n)
+}
+
+/// Observed fraction of the design polygon: cells of a grid over it that hold a point.
+fn coverage(s: &Surface, pts: &[Point2<f64>], spacing: f64) -> f64 {
+    let cell = (2.5 * spacing).max(0.02);
+    let [[u0, u1], [v0, v1]] = s.extent;
+    let nu = (((u1 - u0) / cell).ceil() as usize).max(1);
+    let nv = (((v1 - v0) / cell).ceil() as usize).max(1);
+    if nu.saturating_mul(nv) > 50_000_000 {
+        return 0.0;
+    }
+    let cu = (u1 - u0) / nu as f64;
+    let cv = (v1 - v0) / nv as f64;
+    let mut hit = vec![false; nu * nv];
+    for p in pts {
+        let iu = ((p.x - u0) / cu).floor();
+        let iv = ((p.y - v0) / cv).floor();
+        if iu >= 0.0 && iv >= 0.0 && (iu as usize) < nu && (iv as usize) < nv {
+            hit[iv as usize * nu + iu as usize] = true;
+        }
+    }
+    let (mut inside, mut seen) = (0usize, 0usize);
+    for iv in 0..nv {
+        for iu in 0..nu {
+            let c = Point2::new(u0 + (iu as f64 + 0.5) * cu, v0 + (iv as f64 + 0.5) * cv);
+            if point_in_surface(&s.rings, &c) {
+                inside += 1;
+                seen += hit[iv * nu + iu] as usize;
+            }
+        }
+    }
+    if inside == 0 {
+        // A strip narrower than a cell: judge by whether points lie along it at all.
+        return if pts.is_empty() { 0.0 } else { 1.0 };
+    }
+    seen as f64 / inside as f64
+}
+
+/// The end position from the points, with its standard uncertainty, when the end is observed:
+/// the band extremes agree near the farthest one in enough end bands. Occlusion only shortens a
+/// band, so the farthest agreeing bands are the edge and the others are shadows.
+fn observed_edge(pts: &[Point2<f64>], axis: usize, is_max: bool, info: &EndInfo, opts: &MeasureOptions) -> Option<(f64, f64)> {
+    if info.bands.is_empty() {
+        return None;
+    }
+    let other = 1 - axis;
+    let sign = if is_max { 1.0 } else { -1.0 };
+    let mut extremes: Vec<f64> = Vec::with_capacity(info.bands.len());
+    for &(lo, hi) in &info.bands {
+        // Second-farthest point: one stray point may not stretch a side.
+        let mut best = [f64::NEG_INFINITY; 2];
+        let mut count = 0usize;
+        for p in pts.iter().filter(|p| p[other] >= lo && p[other] < hi) {
+            let x = sign * p[axis];
+            count += 1;
+            if x > best[0] {
+                best = [x, best[0]];
+            } else if x > best[1] {
+                best[1] = x;
+            }
+        }
+        if count >= 2 {
+            extremes.push(best[1]);
+        }
+    }
+    let far = extremes.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if !far.is_finite() {
+        return None;
+    }
+    let tol = opts.agree_tol.min(0.02).max(1.5 * opts.spacing);
+    let agree: Vec<f64> = extremes.iter().copied().filter(|x| far - x <= tol).collect();
+    let needed = (info.bands.len() as f64 * 0.25).ceil().max(1.0) as usize;
+    if agree.len() < needed.min(2).max(1) || agree.len() < needed {
+        return None;
+    }
+    let mean = agree.iter().sum::<f64>() / agree.len() as f64;
+    let sd = (agree.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / agree.len() as f64).sqrt();
+    // Voxel centroids sit up to a quarter cell inside a straight edge (an eighth on average
+    // over edge orientations); correct by the mean and carry the rest as uncertainty.
+    let bias = opts.spacing / 8.0;
+    let pos = sign * (mean + bias);
+    let sigma = ((opts.spacing / 8.0).powi(2) + sd * sd / agree.len() as f64).sqrt();
+    Some((pos, sigma))
+}
+
+/// The end position from the built plane of an observed bounding surface, at mid-side.
+fn bounding_position(
+    s: &Surface,
+    frame: &crate::geom::PlaneFrame,
+    axis: usize,
+    info: &EndInfo,
+    surfaces: &[Surface],
+    fits: &[Option<PlaneFit>],
+) -> Option<(f64, f64)> {
+    let other = 1 - axis;
+    let mid = 0.5 * (s.extent[other][0] + s.extent[other][1]);
+    let dir = if axis == 0 { frame.u } else { frame.v };
+    let odir = if axis == 0 { frame.v } else { frame.u };
+    let best = info.bounding.iter().filter_map(|&j| fits[j].map(|f| (j, f))).max_by_key(|(_, f)| f.inliers)?;
+    let (j, f) = best;
+    let t = &surfaces[j];
+    // A narrow strip pins its offset well but not its tilt: then keep the design normal.
+    let narrow = t.dims().iter().any(|d| *d < 0.2);
+    let plane = if narrow { Plane::from_point_normal(&f.centroid, t.frame.normal) } else { f.plane };
+    let base = frame.origin + odir.into_inner() * mid;
+    let den = plane.normal.dot(&dir);
+    if den.abs() < 0.5 {
+        return None;
+    }
+    let x = (plane.offset - plane.normal.dot(&base.coords)) / den;
+    let sigma = (f.rms / (f.inliers as f64).sqrt()).max(0.5e-3);
+    Some((x, sigma))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ring(pts: &[[f64; 2]]) -> Vec<Point2<f64>> {
+        pts.iter().map(|&[x, y]| Point2::new(x, y)).collect()
+    }
+
+    #[test]
+    fn band_extremes_of_an_l_shape() {
+        let l = vec![ring(&[[0., 0.], [2., 0.], [2., 1.], [1., 1.], [1., 2.], [0., 2.]])];
+        assert_eq!(ring_extreme_in_band(&l, 0, 0.0, 0.5, true), Some(2.0));
+        assert_eq!(ring_extreme_in_band(&l, 0, 1.5, 2.0, true), Some(1.0));
+        assert_eq!(ring_extreme_in_band(&l, 1, 1.5, 2.0, true), Some(1.0));
+        assert_eq!(ring_extreme_in_band(&l, 0, 0.0, 2.0, false), Some(0.0));
+        assert_eq!(ring_extreme_in_band(&l, 0, 3.0, 4.0, true), None);
+    }
+
+    #[test]
+    fn plane_fit_ignores_a_stray_cluster() {
+        let mut pts: Vec<Point3<f64>> = (0..400).map(|k| Point3::new((k % 20) as f64 * 0.05, (k / 20) as f64 * 0.05, 1.0)).collect();
+        pts.extend((0..8).map(|k| Point3::new(k as f64 * 0.01, 0.0, 1.3)));
+        let f = fit_plane(&pts, &Vector3::z_axis()).unwrap();
+        assert!((f.plane.offset - 1.0).abs() < 1e-9, "{}", f.plane.offset);
+        assert!(f.plane.normal.z > 0.999999);
+    }
+
+    #[test]
+    fn point_in_surface_respects_holes() {
+        let rings = vec![ring(&[[0., 0.], [4., 0.], [4., 3.], [0., 3.]]), ring(&[[1., 1.], [1., 2.], [2., 2.], [2., 1.]])];
+        assert!(point_in_surface(&rings, &Point2::new(0.5, 0.5)));
+        assert!(!point_in_surface(&rings, &Point2::new(1.5, 1.5)));
+        assert!(!point_in_surface(&rings, &Point2::new(5.0, 1.5)));
+    }
+
+    use crate::design::Surface;
+    use crate::geom::PlaneFrame;
+    use rand::{rngs::SmallRng, Rng, SeedableRng};
+    use rand_distr::{Distribution, Normal};
+
+    /// A rectangular design surface spanning `u0..u1` x `v0..v1` of the frame at `origin`.
+    fn rect(id: &str, origin: Point3<f64>, normal: Vector3<f64>, u: [f64; 2], v: [f64; 2]) -> Surface {
+        let frame = PlaneFrame::with_surface_axes(origin, UnitVector3::new_normalize(normal));
+        let rings = vec![ring(&[[u[0], v[0]], [u[1], v[0]], [u[1], v[1]], [u[0], v[1]]])];
+        let c = frame.to_3d(&Point2::new(0.5 * (u[0] + u[1]), 0.5 * (v[0] + v[1])));
+        Surface { id: id.into(), element: 0, frame, rings, centroid: c, area: (u[1] - u[0]) * (v[1] - v[0]), extent: [u, v], zone: None, zone_kind: None }
+    }
+
+    /// Voxel-like samples of a built rectangle (2 cm grid, 3 mm noise), minus a shadow.
+    fn sample(s: &Surface, u: [f64; 2], v: [f64; 2], shadow: impl Fn(f64, f64) -> bool, rng: &mut SmallRng, out: &mut Vec<Point3<f64>>) -> Vec<u32> {
+        let noise = Normal::new(0.0, 0.002).unwrap();
+        let mut idx = Vec::new();
+        let step = 0.02;
+        let mut a = u[0] + rng.random::<f64>() * step;
+        while a < u[1] {
+            let mut b = v[0] + rng.random::<f64>() * step;
+            while b < v[1] {
+                if !shadow(a, b) {
+                    let p = s.frame.to_3d(&Point2::new(a, b));
+                    let d = Vector3::new(noise.sample(rng), noise.sample(rng), noise.sample(rng));
+                    idx.push(out.len() as u32);
+                    out.push(p + d);
+                }
+                b += step;
+            }
+            a += step;
+        }
+        idx
+    }
+
+    /// A south wall face (normal -y) from x=0.3 to 4.3, z 0..2.6, bounded by the slab top and
+    /// two column strips; the as-built wall is 6 cm longer at its east end.
+    fn scene(shadow_west: bool, strips: bool) -> (Vec<Surface>, PointCloud, Vec<Vec<u32>>) {
+        let wall = rect("w1:0", Point3::new(0.0, 0.05, 0.0), -Vector3::y(), [0.3, 4.3], [0.0, 2.6]);
+        let slab = rect("s1:0", Point3::new(0.0, 0.0, 0.0), Vector3::z(), [0.0, 5.0], [0.05, 3.0]);
+        let west = rect("c1:1", Point3::new(0.3, 0.0, 0.0), Vector3::x(), [0.0, 0.05], [0.0, 3.0]);
+        let east = rect("c2:1", Point3::new(4.3, 0.0, 0.0), -Vector3::x(), [-0.05, 0.0], [0.0, 3.0]);
+        let mut rng = SmallRng::seed_from_u64(7);
+        let mut pts = Vec::new();
+        let shadow = move |a: f64, _b: f64| shadow_west && a < 0.8;
+        let w = sample(&wall, [0.3, 4.36], [0.0, 2.6], shadow, &mut rng, &mut pts);
+        let sl = sample(&slab, [0.0, 5.0], [0.05, 3.0], |_, _| false, &mut rng, &mut pts);
+        let mut assigned = vec![w, sl];
+        let mut surfaces = vec![wall, slab];
+        if strips {
+            let e_built = rect("c2:1", Point3::new(4.36, 0.0, 0.0), -Vector3::x(), [-0.05, 0.0], [0.0, 3.0]);
+            let a = sample(&west, [0.0, 0.05], [0.0, 3.0], |_, _| false, &mut rng, &mut pts);
+            let b = sample(&e_built, [-0.05, 0.0], [0.0, 3.0], |_, _| false, &mut rng, &mut pts);
+            surfaces.extend([west, east]);
+            assigned.extend([a, b]);
+        }
+        (surfaces, PointCloud { positions: pts, ..Default::default() }, assigned)
+    }
+
+    #[test]
+    fn wall_length_and_height_from_edges_and_planes() {
+        let (s, cloud, a) = scene(false, true);
+        let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
+        let w = m[0].as_ref().unwrap();
+        let [l, h] = w.built;
+        assert!((l.unwrap() - 4.06).abs() < 0.005, "length {l:?} ends {:?}", w.ends);
+        assert!((h.unwrap() - 2.6).abs() < 0.006, "height {h:?} ends {:?}", w.ends);
+        assert_eq!(w.ends[1][0], EndSource::BoundingPlane, "the slab top bounds the wall's foot");
+        assert!(w.uncertainty[0] < 0.006, "{:?}", w.uncertainty);
+        assert!(w.coverage > 0.95, "{}", w.coverage);
+        assert!(w.offset.abs() < 0.002);
+    }
+
+    #[test]
+    fn shadowed_end_is_found_by_its_bounding_plane() {
+        let (s, cloud, a) = scene(true, true);
+        let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
+        let w = m[0].as_ref().unwrap();
+        assert_eq!(w.ends[0][0], EndSource::BoundingPlane);
+        assert!((w.built[0].unwrap() - 4.06).abs() < 0.005, "{:?}", w.built);
+    }
+
+    #[test]
+    fn shadowed_end_without_a_bounding_surface_is_not_a_short_side() {
+        let (s, cloud, a) = scene(true, false);
+        let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
+        let w = m[0].as_ref().unwrap();
+        assert_eq!(w.ends[0][0], EndSource::Unobserved);
+        assert_eq!(w.built[0], None, "an occluded end must not shorten the side");
+        assert!(w.built[1].is_some());
+        assert!(w.coverage < 0.9);
+    }
+}
