@@ -1,1 +1,687 @@
-//! ply reader.
+//! PLY reader (ascii, binary little and big endian): vertex clouds streamed in chunks, meshes whole.
+//!
+//! Hand-written because ply-rs-bw returns whole elements; here a vertex-only file is read N
+//! vertices at a time, and header counts are checked against the file size before anything is
+//! allocated.
+
+use std::fs::File;
+use std::io::{BufRead, BufReader, Read};
+use std::path::{Path, PathBuf};
+
+use super::{clean_face, file_len, finite_point, MeshRead, PointSource};
+use crate::cloud::PointChunk;
+use crate::error::{Error, Result};
+use crate::geom::{Point3, Vector3};
+use crate::mesh::{Face, Mesh};
+
+/// Longest header accepted; real headers are a few hundred bytes.
+const MAX_HEADER: u64 = 1 << 20;
+
+/// A PLY scalar type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Scalar {
+    I8,
+    U8,
+    I16,
+    U16,
+    I32,
+    U32,
+    F32,
+    F64,
+}
+
+impl Scalar {
+    fn parse(name: &str) -> Option<Self> {
+        Some(match name {
+            "char" | "int8" => Scalar::I8,
+            "uchar" | "uint8" => Scalar::U8,
+            "short" | "int16" => Scalar::I16,
+            "ushort" | "uint16" => Scalar::U16,
+            "int" | "int32" => Scalar::I32,
+            "uint" | "uint32" => Scalar::U32,
+            "float" | "float32" => Scalar::F32,
+            "double" | "float64" => Scalar::F64,
+            _ => return None,
+        })
+    }
+
+    fn size(self) -> usize {
+        match self {
+            Scalar::I8 | Scalar::U8 => 1,
+            Scalar::I16 | Scalar::U16 => 2,
+            Scalar::I32 | Scalar::U32 | Scalar::F32 => 4,
+            Scalar::F64 => 8,
+        }
+    }
+
+    fn decode(self, b: &[u8; 8], big: bool) -> f64 {
+        macro_rules! num {
+            ($t:ty, $n:expr) => {{
+                let mut a = [0u8; $n];
+                a.copy_from_slice(&b[..$n]);
+                (if big {
+                    <$t>::from_be_bytes(a)
+                } else {
+                    <$t>::from_le_bytes(a)
+                }) as f64
+            }};
+        }
+        match self {
+            Scalar::I8 => num!(i8, 1),
+            Scalar::U8 => num!(u8, 1),
+            Scalar::I16 => num!(i16, 2),
+            Scalar::U16 => num!(u16, 2),
+            Scalar::I32 => num!(i32, 4),
+            Scalar::U32 => num!(u32, 4),
+            Scalar::F32 => num!(f32, 4),
+            Scalar::F64 => num!(f64, 8),
+        }
+    }
+}
+
+/// A property: a scalar, or a list with a count type and an item type.
+#[derive(Debug, Clone)]
+struct Property {
+    name: String,
+    ty: Scalar,
+    list_count: Option<Scalar>,
+}
+
+/// An element declaration.
+#[derive(Debug, Clone)]
+struct Element {
+    name: String,
+    count: u64,
+    props: Vec<Property>,
+}
+
+impl Element {
+    /// Fewest bytes one record can take, to bound header counts by the file size.
+    fn min_record_bytes(&self, encoding: Encoding) -> u64 {
+        match encoding {
+            // Every ascii value takes a character and a separator.
+            Encoding::Ascii => 2 * self.props.len() as u64,
+            _ => self
+                .props
+                .iter()
+                .map(|p| p.list_count.unwrap_or(p.ty).size() as u64)
+                .sum(),
+        }
+    }
+
+    fn plural(&self) -> String {
+        match self.name.as_str() {
+            "vertex" => "vertices".into(),
+            "face" => "faces".into(),
+            n => format!("{n} elements"),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Encoding {
+    Ascii,
+    BinaryLe,
+    BinaryBe,
+}
+
+/// A parsed header and where the data starts.
+#[derive(Debug, Clone)]
+struct Header {
+    encoding: Encoding,
+    elements: Vec<Element>,
+    len: u64,
+    lines: u64,
+}
+
+/// Reads a header from the start of `reader`; leaves it at the first data byte.
+fn read_header(path: &Path, reader: &mut BufReader<File>) -> Result<Header> {
+    let mut buf = Vec::new();
+    let mut len = 0u64;
+    let mut line_no = 0u64;
+    let mut encoding = None;
+    let mut elements: Vec<Element> = Vec::new();
+    loop {
+        buf.clear();
+        let n = reader
+            .by_ref()
+            .take(MAX_HEADER - len.min(MAX_HEADER))
+            .read_until(b'\n', &mut buf)
+            .map_err(|e| Error::io(path, e))?;
+        len += n as u64;
+        line_no += 1;
+        let at = || Some(format!("line {line_no}"));
+        if n == 0 || !buf.ends_with(b"\n") && len >= MAX_HEADER {
+            let why = if len >= MAX_HEADER {
+                "no end_header in the first 1 MiB"
+            } else {
+                "file ended before end_header"
+            };
+            return Err(Error::input(path, at(), why));
+        }
+        let text = String::from_utf8_lossy(&buf);
+        let words: Vec<&str> = text.split_whitespace().collect();
+        if line_no == 1 {
+            if words != ["ply"] {
+                return Err(Error::format(
+                    path,
+                    "not a PLY file (first line is not \"ply\")",
+                ));
+            }
+            continue;
+        }
+        match words.as_slice() {
+            ["format", f, _version] => {
+                encoding = Some(match *f {
+                    "ascii" => Encoding::Ascii,
+                    "binary_little_endian" => Encoding::BinaryLe,
+                    "binary_big_endian" => Encoding::BinaryBe,
+                    other => {
+                        return Err(Error::input(
+                            path,
+                            at(),
+                            format!("unknown PLY format {other:?}"),
+                        ))
+                    }
+                })
+            }
+            ["comment", ..] | ["obj_info", ..] | [] => {}
+            ["element", name, count] => {
+                let count = count.parse().map_err(|_| {
+                    Error::input(
+                        path,
+                        at(),
+                        format!("element count {count:?} is not a number"),
+                    )
+                })?;
+                elements.push(Element {
+                    name: name.to_string(),
+                    count,
+                    props: Vec::new(),
+                });
+            }
+            ["property", rest @ ..] => {
+                let prop = parse_property(rest).ok_or_else(|| {
+                    Error::input(path, at(), format!("bad property line {:?}", text.trim()))
+                })?;
+                elements
+                    .last_mut()
+                    .ok_or_else(|| Error::input(path, at(), "property before any element"))?
+                    .props
+                    .push(prop);
+            }
+            ["end_header"] => break,
+            _ => {
+                return Err(Error::input(
+                    path,
+                    at(),
+                    format!("unexpected header line {:?}", text.trim()),
+                ))
+            }
+        }
+    }
+    let encoding = encoding.ok_or_else(|| Error::input(path, None, "header has no format line"))?;
+    let header = Header {
+        encoding,
+        elements,
+        len,
+        lines: line_no,
+    };
+    check_counts_fit(path, &header)?;
+    Ok(header)
+}
+
+fn parse_property(words: &[&str]) -> Option<Property> {
+    match words {
+        ["list", count, item, name] => Some(Property {
+            name: name.to_string(),
+            ty: Scalar::parse(item)?,
+            list_count: Some(Scalar::parse(count)?),
+        }),
+        [ty, name] => Some(Property {
+            name: name.to_string(),
+            ty: Scalar::parse(ty)?,
+            list_count: None,
+        }),
+        _ => None,
+    }
+}
+
+/// Rejects headers whose counts the file cannot hold, before anything is allocated from them.
+fn check_counts_fit(path: &Path, header: &Header) -> Result<()> {
+    let mut room = file_len(path)?.saturating_sub(header.len);
+    for el in &header.elements {
+        let per = el.min_record_bytes(header.encoding);
+        if per == 0 {
+            continue;
+        }
+        let at_most = room / per;
+        if el.count > at_most {
+            return Err(Error::input(
+                path,
+                None,
+                format!(
+                    "header says {} {} but the file has room for at most {at_most}",
+                    el.count,
+                    el.plural()
+                ),
+            ));
+        }
+        room -= el.count * per;
+    }
+    Ok(())
+}
+
+/// Why a value could not be read.
+enum ValueErr {
+    Eof,
+    Bad(String),
+}
+
+/// The data section, read value by value.
+struct Stream {
+    reader: BufReader<File>,
+    encoding: Encoding,
+    offset: u64,
+    line: u64,
+    line_buf: String,
+    cursor: usize,
+}
+
+impl Stream {
+    fn value(&mut self, ty: Scalar) -> std::result::Result<f64, ValueErr> {
+        if self.encoding == Encoding::Ascii {
+            return self.ascii_value();
+        }
+        let mut b = [0u8; 8];
+        let n = ty.size();
+        self.reader
+            .read_exact(&mut b[..n])
+            .map_err(|e| match e.kind() {
+                std::io::ErrorKind::UnexpectedEof => ValueErr::Eof,
+                _ => ValueErr::Bad(e.to_string()),
+            })?;
+        self.offset += n as u64;
+        Ok(ty.decode(&b, self.encoding == Encoding::BinaryBe))
+    }
+
+    fn ascii_value(&mut self) -> std::result::Result<f64, ValueErr> {
+        loop {
+            let bytes = self.line_buf.as_bytes();
+            let mut i = self.cursor;
+            while i < bytes.len() && bytes[i].is_ascii_whitespace() {
+                i += 1;
+            }
+            if i < bytes.len() {
+                let start = i;
+                while i < bytes.len() && !bytes[i].is_ascii_whitespace() {
+                    i += 1;
+                }
+                self.cursor = i;
+                let tok = &self.line_buf[start..i];
+                return tok
+                    .parse()
+                    .map_err(|_| ValueErr::Bad(format!("{tok:?} is not a number")));
+            }
+            self.line_buf.clear();
+            self.cursor = 0;
+            let n = self
+                .reader
+                .read_line(&mut self.line_buf)
+                .map_err(|e| ValueErr::Bad(e.to_string()))?;
+            if n == 0 {
+                return Err(ValueErr::Eof);
+            }
+            self.offset += n as u64;
+            self.line += 1;
+        }
+    }
+
+    /// Where the stream is, for error messages.
+    fn position(&self) -> String {
+        match self.encoding {
+            Encoding::Ascii => format!("line {}", self.line),
+            _ => format!("byte {}", self.offset),
+        }
+    }
+
+    /// Reads a list length as a non-negative integer.
+    fn list_len(&mut self, ty: Scalar) -> std::result::Result<usize, ValueErr> {
+        let n = self.value(ty)?;
+        if n >= 0.0 && n.fract() == 0.0 && n <= u32::MAX as f64 {
+            Ok(n as usize)
+        } else {
+            Err(ValueErr::Bad(format!("list length {n} is not a count")))
+        }
+    }
+
+    /// Reads one property and drops it.
+    fn skip(&mut self, p: &Property) -> std::result::Result<(), ValueErr> {
+        let n = match p.list_count {
+            Some(ct) => self.list_len(ct)?,
+            None => 1,
+        };
+        for _ in 0..n {
+            self.value(p.ty)?;
+        }
+        Ok(())
+    }
+}
+
+/// Opens a PLY file and reads its header.
+fn open(path: &Path) -> Result<(Header, Stream)> {
+    let file = File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut reader = BufReader::with_capacity(1 << 16, file);
+    let header = read_header(path, &mut reader)?;
+    let stream = Stream {
+        reader,
+        encoding: header.encoding,
+        offset: header.len,
+        line: header.lines,
+        line_buf: String::new(),
+        cursor: 0,
+    };
+    Ok((header, stream))
+}
+
+/// An error while reading record `index` of element `el`.
+fn record_error(path: &Path, s: &Stream, el: &Element, index: u64, e: ValueErr) -> Error {
+    let at = Some(format!("{} {index}, {}", el.name, s.position()));
+    match e {
+        ValueErr::Eof => Error::input(
+            path,
+            at,
+            format!(
+                "truncated: file ended in {} {index} of {}",
+                el.name, el.count
+            ),
+        ),
+        ValueErr::Bad(what) => Error::input(path, at, what),
+    }
+}
+
+/// True when the file has a non-empty face element (reads the header only).
+pub fn ply_has_faces(path: &Path) -> Result<bool> {
+    let (header, _) = open(path)?;
+    Ok(header
+        .elements
+        .iter()
+        .any(|e| e.name == "face" && e.count > 0))
+}
+
+/// What a vertex property is used for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Role {
+    Coord(usize),
+    Normal(usize),
+    Color(usize),
+    Skip,
+}
+
+/// How to turn a vertex record into a point.
+#[derive(Debug, Clone)]
+struct VertexLayout {
+    roles: Vec<Role>,
+    has_normals: bool,
+    has_colors: bool,
+}
+
+impl VertexLayout {
+    fn new(path: &Path, el: &Element) -> Result<Self> {
+        let roles: Vec<Role> = el
+            .props
+            .iter()
+            .map(|p| match (p.list_count, p.name.as_str()) {
+                (Some(_), _) => Role::Skip,
+                (None, "x") => Role::Coord(0),
+                (None, "y") => Role::Coord(1),
+                (None, "z") => Role::Coord(2),
+                (None, "nx") => Role::Normal(0),
+                (None, "ny") => Role::Normal(1),
+                (None, "nz") => Role::Normal(2),
+                (None, "red" | "diffuse_red") => Role::Color(0),
+                (None, "green" | "diffuse_green") => Role::Color(1),
+                (None, "blue" | "diffuse_blue") => Role::Color(2),
+                _ => Role::Skip,
+            })
+            .collect();
+        let has_all = |f: fn(usize) -> Role| (0..3).all(|k| roles.contains(&f(k)));
+        if !has_all(Role::Coord) {
+            return Err(Error::input(
+                path,
+                None,
+                "vertex element lacks an x, y or z property",
+            ));
+        }
+        Ok(VertexLayout {
+            has_normals: has_all(Role::Normal),
+            has_colors: has_all(Role::Color),
+            roles,
+        })
+    }
+}
+
+/// A colour channel as a byte, from whatever type the file used.
+fn color_byte(ty: Scalar, v: f64) -> u8 {
+    let scaled = match ty {
+        Scalar::F32 | Scalar::F64 => v * 255.0,
+        Scalar::U16 => v / 257.0,
+        _ => v,
+    };
+    scaled.round().clamp(0.0, 255.0) as u8
+}
+
+/// One decoded vertex.
+struct Vertex {
+    pos: [f64; 3],
+    normal: [f32; 3],
+    color: [u8; 3],
+}
+
+fn read_vertex(
+    s: &mut Stream,
+    el: &Element,
+    layout: &VertexLayout,
+) -> std::result::Result<Vertex, ValueErr> {
+    let mut v = Vertex {
+        pos: [0.0; 3],
+        normal: [0.0; 3],
+        color: [0; 3],
+    };
+    for (p, role) in el.props.iter().zip(&layout.roles) {
+        match *role {
+            Role::Skip => s.skip(p)?,
+            Role::Coord(k) => v.pos[k] = s.value(p.ty)?,
+            Role::Normal(k) => v.normal[k] = s.value(p.ty)? as f32,
+            Role::Color(k) => v.color[k] = color_byte(p.ty, s.value(p.ty)?),
+        }
+    }
+    Ok(v)
+}
+
+/// A chunked point stream over the vertex element of a PLY file (faces, if any, are not read).
+pub struct PlyPoints {
+    path: PathBuf,
+    stream: Stream,
+    element: Element,
+    layout: VertexLayout,
+    next: u64,
+}
+
+impl std::fmt::Debug for PlyPoints {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PlyPoints")
+            .field("path", &self.path)
+            .field("vertices", &self.element.count)
+            .field("next", &self.next)
+            .finish()
+    }
+}
+
+/// Opens a PLY file for streaming its vertices as points.
+pub fn open_ply_points(path: &Path) -> Result<PlyPoints> {
+    let (header, mut stream) = open(path)?;
+    let vi = header
+        .elements
+        .iter()
+        .position(|e| e.name == "vertex")
+        .ok_or_else(|| Error::input(path, None, "no vertex element"))?;
+    for el in &header.elements[..vi] {
+        skip_element(path, &mut stream, el)?;
+    }
+    let element = header.elements[vi].clone();
+    if element.count == 0 {
+        return Err(Error::input(path, None, "no vertices"));
+    }
+    let layout = VertexLayout::new(path, &element)?;
+    Ok(PlyPoints {
+        path: path.to_path_buf(),
+        stream,
+        element,
+        layout,
+        next: 0,
+    })
+}
+
+impl PointSource for PlyPoints {
+    fn total_hint(&self) -> Option<u64> {
+        Some(self.element.count)
+    }
+
+    fn read_chunk(&mut self, max: usize, out: &mut PointChunk) -> Result<usize> {
+        let n = (self.element.count - self.next).min(max as u64);
+        for _ in 0..n {
+            let index = self.next;
+            let v = read_vertex(&mut self.stream, &self.element, &self.layout)
+                .map_err(|e| record_error(&self.path, &self.stream, &self.element, index, e))?;
+            let [x, y, z] = v.pos;
+            out.positions.push(finite_point(&self.path, x, y, z, || {
+                format!("vertex {index}")
+            })?);
+            if self.layout.has_normals {
+                out.normals.push(Vector3::from(v.normal));
+            }
+            if self.layout.has_colors {
+                out.colors.push(v.color);
+            }
+            self.next += 1;
+        }
+        Ok(n as usize)
+    }
+}
+
+fn skip_element(path: &Path, s: &mut Stream, el: &Element) -> Result<()> {
+    for i in 0..el.count {
+        for p in &el.props {
+            s.skip(p).map_err(|e| record_error(path, s, el, i, e))?;
+        }
+    }
+    Ok(())
+}
+
+/// Reads a PLY mesh: its vertices and the `vertex_indices` (or `vertex_index`) lists of its faces.
+pub fn read_ply_mesh(path: &Path) -> Result<MeshRead> {
+    let (header, mut stream) = open(path)?;
+    let nverts = header
+        .elements
+        .iter()
+        .find(|e| e.name == "vertex")
+        .map_or(0, |e| e.count);
+    if nverts == 0 {
+        return Err(Error::input(path, None, "no vertices"));
+    }
+    let mut out = MeshRead {
+        mesh: Mesh {
+            groups: vec![String::new()],
+            ..Mesh::default()
+        },
+        warnings: Vec::new(),
+    };
+    for el in &header.elements {
+        match el.name.as_str() {
+            "vertex" => read_vertices(path, &mut stream, el, &mut out.mesh.positions)?,
+            "face" => read_faces(path, &mut stream, el, nverts, &mut out)?,
+            _ => skip_element(path, &mut stream, el)?,
+        }
+    }
+    if out.mesh.faces.is_empty() {
+        return Err(Error::unusable(
+            path,
+            format!("no faces ({nverts} vertices only; it can be read as a point cloud)"),
+        ));
+    }
+    Ok(out)
+}
+
+fn read_vertices(
+    path: &Path,
+    s: &mut Stream,
+    el: &Element,
+    positions: &mut Vec<Point3<f64>>,
+) -> Result<()> {
+    let layout = VertexLayout::new(path, el)?;
+    // The count was checked against the file size with the header.
+    positions.reserve(el.count as usize);
+    for i in 0..el.count {
+        let v = read_vertex(s, el, &layout).map_err(|e| record_error(path, s, el, i, e))?;
+        positions.push(finite_point(path, v.pos[0], v.pos[1], v.pos[2], || {
+            format!("vertex {i}")
+        })?);
+    }
+    Ok(())
+}
+
+fn read_faces(
+    path: &Path,
+    s: &mut Stream,
+    el: &Element,
+    nverts: u64,
+    out: &mut MeshRead,
+) -> Result<()> {
+    let key = el
+        .props
+        .iter()
+        .position(|p| {
+            p.list_count.is_some() && (p.name == "vertex_indices" || p.name == "vertex_index")
+        })
+        .ok_or_else(|| Error::input(path, None, "face element has no vertex_indices list"))?;
+    for i in 0..el.count {
+        let mut vertices = Vec::new();
+        for (k, p) in el.props.iter().enumerate() {
+            let r = if k == key {
+                read_indices(s, p, nverts, &mut vertices)
+            } else {
+                s.skip(p)
+            };
+            r.map_err(|e| record_error(path, s, el, i, e))?;
+        }
+        let distinct = clean_face(&mut vertices);
+        if distinct < 3 {
+            out.warnings.push(format!(
+                "face {i}: face with {distinct} distinct vertices skipped"
+            ));
+        } else {
+            out.mesh.faces.push(Face { vertices, group: 0 });
+        }
+    }
+    Ok(())
+}
+
+fn read_indices(
+    s: &mut Stream,
+    p: &Property,
+    nverts: u64,
+    into: &mut Vec<u32>,
+) -> std::result::Result<(), ValueErr> {
+    let n = s.list_len(p.list_count.unwrap_or(Scalar::U8))?;
+    for _ in 0..n {
+        let v = s.value(p.ty)?;
+        if !(v >= 0.0 && v.fract() == 0.0 && v < nverts as f64) {
+            return Err(ValueErr::Bad(format!(
+                "vertex index {v} out of range ({nverts} vertices)"
+            )));
+        }
+        into.push(v as u32);
+    }
+    Ok(())
+}
