@@ -1,7 +1,7 @@
 //! LAS/LAZ reader (1.0–1.4, all point formats the `las` crate knows), streamed in chunks.
 
 use std::fs::File;
-use std::io::BufReader;
+use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 use super::{file_len, finite_point, PointSource};
@@ -30,7 +30,7 @@ impl std::fmt::Debug for LasPoints {
 /// Opens a LAS/LAZ file; uncompressed files too short for their header's point count fail here.
 pub fn open_las_points(path: &Path) -> Result<LasPoints> {
     check_uncompressed_length(path)?;
-    let reader = las::Reader::from_path(path).map_err(|e| las_error(path, None, e))?;
+    let reader = las::Reader::from_path(path).map_err(|e| las_error(path, e))?;
     let total = reader.header().number_of_points();
     let buf = las::PointDataBuilder::new()
         .for_header(reader.header())
@@ -46,13 +46,13 @@ pub fn open_las_points(path: &Path) -> Result<LasPoints> {
 
 /// Header bounds of a LAS/LAZ file, `[min, max]` in world coordinates.
 pub fn las_header_bounds(path: &Path) -> Result<[[f64; 3]; 2]> {
-    let reader = las::Reader::from_path(path).map_err(|e| las_error(path, None, e))?;
+    let reader = las::Reader::from_path(path).map_err(|e| las_error(path, e))?;
     let b = reader.header().bounds();
     Ok([[b.min.x, b.min.y, b.min.z], [b.max.x, b.max.y, b.max.z]])
 }
 
-fn las_error(path: &Path, point: Option<u64>, e: las::Error) -> Error {
-    Error::input(path, point.map(|p| format!("point {p}")), e.to_string())
+fn las_error(path: &Path, e: las::Error) -> Error {
+    Error::input(path, None, e.to_string())
 }
 
 fn truncated(path: &Path, total: u64, got: u64) -> Error {
@@ -66,21 +66,46 @@ fn truncated(path: &Path, total: u64, got: u64) -> Error {
 /// For uncompressed LAS, compares the point count with the bytes after the point-data offset.
 fn check_uncompressed_length(path: &Path) -> Result<()> {
     let file = File::open(path).map_err(|e| Error::io(path, e))?;
-    let raw =
-        las::raw::Header::read_from(BufReader::new(file)).map_err(|e| las_error(path, None, e))?;
-    // Bits 6 and 7 of the format byte mark LAZ compression.
-    if raw.point_data_record_format & 0xC0 != 0 || raw.point_data_record_length == 0 {
-        return Ok(());
-    }
+    let raw = las::raw::Header::read_from(BufReader::new(file)).map_err(|e| las_error(path, e))?;
     let total = raw
         .large_file
         .map(|l| l.number_of_point_records)
         .filter(|&n| n > 0)
         .unwrap_or(raw.number_of_point_records as u64);
-    let room = file_len(path)?.saturating_sub(raw.offset_to_point_data as u64)
-        / raw.point_data_record_length as u64;
+    let len = file_len(path)?;
+    // Bits 6 and 7 of the format byte mark LAZ compression.
+    if raw.point_data_record_format & 0xC0 != 0 {
+        return check_laz_chunk_table(path, raw.offset_to_point_data as u64, len, total);
+    }
+    if raw.point_data_record_length == 0 {
+        return Ok(());
+    }
+    let room =
+        len.saturating_sub(raw.offset_to_point_data as u64) / raw.point_data_record_length as u64;
     if room < total {
         return Err(truncated(path, total, room));
+    }
+    Ok(())
+}
+
+/// LAZ data starts with the offset of its chunk table, written last: a cut file points past its end.
+fn check_laz_chunk_table(path: &Path, data_start: u64, len: u64, total: u64) -> Result<()> {
+    let mut file = File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut b = [0u8; 8];
+    let read = file
+        .seek(SeekFrom::Start(data_start))
+        .and_then(|_| file.read_exact(&mut b));
+    if read.is_err() {
+        return Err(truncated(path, total, 0));
+    }
+    let table = i64::from_le_bytes(b);
+    // -1 means the writer could not seek back; the table is then found from the end of the file.
+    if table != -1 && (table < 0 || table as u64 >= len) {
+        return Err(Error::input(
+            path,
+            None,
+            format!("truncated: header says {total} points, but the LAZ chunk table is at byte {table} of a {len}-byte file"),
+        ));
     }
     Ok(())
 }
@@ -100,7 +125,17 @@ impl PointSource for LasPoints {
             Err(las::Error::Io(e)) if e.kind() == std::io::ErrorKind::UnexpectedEof => {
                 return Err(truncated(&self.path, self.total, self.delivered))
             }
-            Err(e) => return Err(las_error(&self.path, Some(self.delivered), e)),
+            Err(e) => {
+                let what = format!(
+                    "corrupt or truncated point data (header says {} points): {e}",
+                    self.total
+                );
+                return Err(Error::input(
+                    &self.path,
+                    Some(format!("point {}", self.delivered)),
+                    what,
+                ));
+            }
         };
         if got < want {
             return Err(truncated(&self.path, self.total, self.delivered + got));
