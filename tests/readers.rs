@@ -602,6 +602,12 @@ fn malformed_ply() {
     let p = write_file(dir.path(), "nan.ply", b"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n1 nan 0\n");
     let e = err_text(&p, open_all(&p));
     assert!(e.contains("vertex 1: coordinate is not a finite"), "{e}");
+    // No newline after the last value is still a complete file.
+    let p = write_file(dir.path(), "nonl.ply", b"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n1 2 3");
+    assert_eq!(
+        open_all(&p).unwrap().positions[1],
+        Point3::new(1.0, 2.0, 3.0)
+    );
     let p = write_file(dir.path(), "empty.ply", b"");
     err_text(&p, open_all(&p));
     let p = write_file(dir.path(), "novert.ply", b"ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\nend_header\n");

@@ -62,14 +62,9 @@ pub fn read_obj_any(path: &Path) -> Result<ObjContent> {
             break;
         }
         line_no += 1;
-        let line = std::str::from_utf8(&buf).map_err(|_| {
-            Error::input(
-                path,
-                Some(format!("line {line_no}")),
-                "not valid UTF-8 text",
-            )
-        })?;
-        parser.line(line, line_no)?;
+        // Exporters still write Latin-1 element names; a replacement character beats rejecting the design.
+        let line = String::from_utf8_lossy(&buf);
+        parser.line(&line, line_no)?;
     }
     parser.finish()
 }
@@ -256,6 +251,15 @@ mod tests {
             r.warnings,
             vec!["line 4: face with 2 distinct vertices skipped"]
         );
+    }
+
+    #[test]
+    fn latin1_group_names_survive() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("l.obj");
+        std::fs::write(&p, b"v 0 0 0\nv 1 0 0\nv 0 1 0\no Wand_S\xfcd\nf 1 2 3\n").unwrap();
+        let m = read_obj(&p).unwrap().mesh;
+        assert_eq!(m.groups, vec!["Wand_S\u{fffd}d"]);
     }
 
     #[test]

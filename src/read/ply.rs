@@ -250,6 +250,10 @@ fn parse_property(words: &[&str]) -> Option<Property> {
 /// Rejects headers whose counts the file cannot hold, before anything is allocated from them.
 fn check_counts_fit(path: &Path, header: &Header) -> Result<()> {
     let mut room = file_len(path)?.saturating_sub(header.len);
+    if header.encoding == Encoding::Ascii {
+        // The last ascii value in a file may lack its trailing newline.
+        room += 1;
+    }
     for el in &header.elements {
         let per = el.min_record_bytes(header.encoding);
         if per == 0 {
@@ -589,6 +593,12 @@ pub fn read_ply_mesh(path: &Path) -> Result<MeshRead> {
         .map_or(0, |e| e.count);
     if nverts == 0 {
         return Err(Error::input(path, None, "no vertices"));
+    }
+    if nverts > u32::MAX as u64 {
+        return Err(Error::unusable(
+            path,
+            format!("{nverts} vertices is more than a mesh can index"),
+        ));
     }
     let mut out = MeshRead {
         mesh: Mesh {
