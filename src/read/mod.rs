@@ -29,6 +29,8 @@ pub struct MeshRead {
     pub mesh: Mesh,
     /// Non-fatal findings (e.g. "line 12: face with 2 distinct vertices skipped").
     pub warnings: Vec<String>,
+    /// The file declared element groups (OBJ `o`/`g`); a scan mesh has none.
+    pub has_groups: bool,
 }
 
 /// A scan file opened for reading: a point stream, or a whole scan mesh.

@@ -75,6 +75,8 @@ struct ObjParser<'a> {
     mesh: Mesh,
     group_ids: HashMap<String, u32>,
     current: String,
+    /// An `o` or `g` line was seen: the file has element groups.
+    declared_groups: bool,
     warnings: Vec<String>,
     face_buf: Vec<u32>,
 }
@@ -86,6 +88,7 @@ impl<'a> ObjParser<'a> {
             mesh: Mesh::default(),
             group_ids: HashMap::new(),
             current: "default".to_string(),
+            declared_groups: false,
             warnings: Vec::new(),
             face_buf: Vec::new(),
         }
@@ -103,6 +106,7 @@ impl<'a> ObjParser<'a> {
             "f" => self.face(rest, line_no),
             "o" | "g" => {
                 let name = rest.trim();
+                self.declared_groups = true;
                 self.current = if name.is_empty() {
                     "default".to_string()
                 } else {
@@ -202,6 +206,7 @@ impl<'a> ObjParser<'a> {
         Ok(ObjContent::Mesh(MeshRead {
             mesh: self.mesh,
             warnings: self.warnings,
+            has_groups: self.declared_groups,
         }))
     }
 }

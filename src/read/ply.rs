@@ -606,6 +606,7 @@ pub fn read_ply_mesh(path: &Path) -> Result<MeshRead> {
             ..Mesh::default()
         },
         warnings: Vec::new(),
+        has_groups: false,
     };
     for el in &header.elements {
         match el.name.as_str() {
