@@ -1,1 +1,781 @@
 //! Mesh repair: weld duplicate vertices, drop degenerate and duplicate faces.
+//!
+//! Scan meshes exported from tools such as MeshLab carry two defects that break coplanar
+//! segmentation: unwelded duplicate vertices (one surface falls apart into several regions) and
+//! zero-area or needle-thin faces across seams (two separate surfaces get bridged into one).
+//! [`repair`] removes both and counts what it removed, by cause, in [`RepairStats`].
+//!
+//! Welding uses *leader clustering*: vertices are visited in index order (only vertices that some
+//! face uses); a vertex joins the lowest-indexed existing leader within `weld_tol`, otherwise it
+//! becomes a leader itself. Leaders keep their own position (no averaging, which would drift
+//! on every run). Because a new leader only appears when no earlier leader is within `weld_tol`,
+//! all output vertices are pairwise farther apart than `weld_tol`, which is what makes a second
+//! [`repair`] a no-op.
+
+use crate::geom::{Point3, Vector3};
+use crate::mesh::{Face, Mesh};
+use serde::Serialize;
+use std::collections::{HashMap, HashSet};
+use std::fmt;
+
+/// Thresholds for [`repair`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RepairOptions {
+    /// Vertices at most this far apart (metres) become one vertex.
+    pub weld_tol: f64,
+    /// Faces with a smaller area (m²) are dropped as zero-area.
+    pub min_area: f64,
+    /// Faces thinner than this (metres) are dropped as slivers; `None` means `weld_tol`.
+    pub sliver_height: Option<f64>,
+    /// A triangle with a smaller angle (degrees) is a sliver when it is also thinner than
+    /// ten times the sliver height.
+    pub min_angle_deg: f64,
+}
+
+impl Default for RepairOptions {
+    fn default() -> Self {
+        RepairOptions {
+            weld_tol: 1e-3,
+            min_area: 1e-8,
+            sliver_height: None,
+            min_angle_deg: 1.0,
+        }
+    }
+}
+
+impl RepairOptions {
+    /// The sliver height in effect (`sliver_height`, or `weld_tol` when unset).
+    pub fn effective_sliver_height(&self) -> f64 {
+        self.sliver_height.unwrap_or(self.weld_tol)
+    }
+}
+
+/// What [`repair`] changed, by cause. `vertices_in = vertices_out + welded + unused_removed`
+/// and `faces_in = faces_out + the four dropped counts`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct RepairStats {
+    /// Vertices in the input mesh.
+    pub vertices_in: usize,
+    /// Vertices in the repaired mesh.
+    pub vertices_out: usize,
+    /// Vertices merged into another vertex within the weld tolerance.
+    pub welded: usize,
+    /// Vertices removed because no (remaining) face uses them.
+    pub unused_removed: usize,
+    /// Faces left with fewer than 3 distinct vertices after welding.
+    pub dropped_repeated_index: usize,
+    /// Faces with an area below `min_area`.
+    pub dropped_zero_area: usize,
+    /// Needle, cap and nearly-collinear faces.
+    pub dropped_sliver: usize,
+    /// Faces repeating an earlier face of the same group.
+    pub dropped_duplicate: usize,
+    /// Faces in the input mesh.
+    pub faces_in: usize,
+    /// Faces in the repaired mesh.
+    pub faces_out: usize,
+}
+
+impl RepairStats {
+    /// True when repair changed nothing.
+    pub fn is_noop(&self) -> bool {
+        self.welded == 0
+            && self.unused_removed == 0
+            && self.dropped_faces() == 0
+            && self.vertices_in == self.vertices_out
+            && self.faces_in == self.faces_out
+    }
+
+    /// Faces dropped for any cause.
+    pub fn dropped_faces(&self) -> usize {
+        self.dropped_repeated_index
+            + self.dropped_zero_area
+            + self.dropped_sliver
+            + self.dropped_duplicate
+    }
+}
+
+impl fmt::Display for RepairStats {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "vertices {} -> {} (welded {}, unused removed {}); faces {} -> {} (dropped: repeated index {}, zero area {}, sliver {}, duplicate {})",
+            self.vertices_in,
+            self.vertices_out,
+            self.welded,
+            self.unused_removed,
+            self.faces_in,
+            self.faces_out,
+            self.dropped_repeated_index,
+            self.dropped_zero_area,
+            self.dropped_sliver,
+            self.dropped_duplicate
+        )
+    }
+}
+
+/// Why a face was dropped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Defect {
+    RepeatedIndex,
+    ZeroArea,
+    Sliver,
+}
+
+/// Welds vertices, then drops faces with repeated indices, zero area, sliver shape or that
+/// duplicate an earlier face of the same group (in that order), and removes unused vertices.
+/// Groups are kept; duplicates across different groups are kept (touching elements).
+/// Deterministic and idempotent: repairing the result again changes nothing.
+pub fn repair(mesh: &Mesh, opts: &RepairOptions) -> (Mesh, RepairStats) {
+    let mut stats = RepairStats {
+        vertices_in: mesh.positions.len(),
+        faces_in: mesh.faces.len(),
+        ..Default::default()
+    };
+    let used = used_vertices(mesh);
+    let (leader_of, welded) = weld(&mesh.positions, &used, opts.weld_tol);
+    stats.welded = welded;
+
+    let mut kept: Vec<Face> = Vec::with_capacity(mesh.faces.len());
+    let mut seen: HashSet<(u32, Vec<u32>)> = HashSet::new();
+    for f in &mesh.faces {
+        let vertices = dedup_cyclic(
+            f.vertices
+                .iter()
+                .map(|&i| leader_of.get(i as usize).copied().unwrap_or(u32::MAX)),
+        );
+        match classify(&mesh.positions, &vertices, opts) {
+            Some(Defect::RepeatedIndex) => stats.dropped_repeated_index += 1,
+            Some(Defect::ZeroArea) => stats.dropped_zero_area += 1,
+            Some(Defect::Sliver) => stats.dropped_sliver += 1,
+            None => {
+                if seen.insert((f.group, canonical_cycle(&vertices))) {
+                    kept.push(Face {
+                        vertices,
+                        group: f.group,
+                    });
+                } else {
+                    stats.dropped_duplicate += 1;
+                }
+            }
+        }
+    }
+
+    let out = compact(&mesh.positions, kept, mesh.groups.clone());
+    stats.vertices_out = out.positions.len();
+    stats.faces_out = out.faces.len();
+    stats.unused_removed = stats.vertices_in - stats.vertices_out - stats.welded;
+    (out, stats)
+}
+
+/// Marks the vertices that at least one face refers to (out-of-range indices are ignored).
+fn used_vertices(mesh: &Mesh) -> Vec<bool> {
+    let mut used = vec![false; mesh.positions.len()];
+    for f in &mesh.faces {
+        for &i in &f.vertices {
+            if let Some(u) = used.get_mut(i as usize) {
+                *u = true;
+            }
+        }
+    }
+    used
+}
+
+type Cell = (i64, i64, i64);
+
+fn cell_of(p: &Point3<f64>, inv_cell: f64) -> Cell {
+    // `as` saturates for huge or non-finite values, which only costs welding, never safety.
+    (
+        (p.x * inv_cell).floor() as i64,
+        (p.y * inv_cell).floor() as i64,
+        (p.z * inv_cell).floor() as i64,
+    )
+}
+
+/// Leader clustering on a hash grid: returns, per input vertex, the index of its leader
+/// (itself for leaders; `u32::MAX` for unused vertices) and the number of welded vertices.
+fn weld(positions: &[Point3<f64>], used: &[bool], tol: f64) -> (Vec<u32>, usize) {
+    let mut leader_of = vec![u32::MAX; positions.len()];
+    let mut welded = 0;
+    if !(tol > 0.0 && tol.is_finite()) {
+        for (i, l) in leader_of.iter_mut().enumerate() {
+            if used.get(i).copied().unwrap_or(false) {
+                *l = i as u32;
+            }
+        }
+        return (leader_of, welded);
+    }
+    // A cell slightly larger than tol keeps every pair within tol in neighbouring cells even
+    // after rounding of p / cell.
+    let inv_cell = 1.0 / (tol * (1.0 + 1e-6));
+    let tol2 = tol * tol;
+    let mut grid: HashMap<Cell, Vec<u32>> = HashMap::new();
+    for (i, p) in positions.iter().enumerate() {
+        if !used.get(i).copied().unwrap_or(false) {
+            continue;
+        }
+        let c = cell_of(p, inv_cell);
+        match nearest_earlier_leader(&grid, positions, p, c, tol2) {
+            Some(l) => {
+                leader_of[i] = l;
+                welded += 1;
+            }
+            None => {
+                leader_of[i] = i as u32;
+                grid.entry(c).or_default().push(i as u32);
+            }
+        }
+    }
+    (leader_of, welded)
+}
+
+/// The lowest-indexed leader within `sqrt(tol2)` of `p` in the 27 cells around `c`.
+fn nearest_earlier_leader(
+    grid: &HashMap<Cell, Vec<u32>>,
+    positions: &[Point3<f64>],
+    p: &Point3<f64>,
+    c: Cell,
+    tol2: f64,
+) -> Option<u32> {
+    let mut best: Option<u32> = None;
+    for dx in -1..=1i64 {
+        for dy in -1..=1i64 {
+            for dz in -1..=1i64 {
+                let key = (
+                    c.0.saturating_add(dx),
+                    c.1.saturating_add(dy),
+                    c.2.saturating_add(dz),
+                );
+                let Some(cands) = grid.get(&key) else {
+                    continue;
+                };
+                for &l in cands {
+                    let close = positions
+                        .get(l as usize)
+                        .is_some_and(|q| (q - p).norm_squared() <= tol2);
+                    if close && best.map_or(true, |b| l < b) {
+                        best = Some(l);
+                    }
+                }
+            }
+        }
+    }
+    best
+}
+
+/// Removes consecutive repeats, including the wrap-around from last to first.
+fn dedup_cyclic(ids: impl Iterator<Item = u32>) -> Vec<u32> {
+    let mut v: Vec<u32> = Vec::new();
+    for i in ids {
+        if v.last() != Some(&i) {
+            v.push(i);
+        }
+    }
+    while v.len() > 1 && v.first() == v.last() {
+        v.pop();
+    }
+    v
+}
+
+/// The first defect of a (welded, deduplicated) face, in the order causes are counted.
+fn classify(positions: &[Point3<f64>], vertices: &[u32], opts: &RepairOptions) -> Option<Defect> {
+    let mut distinct: Vec<u32> = vertices.to_vec();
+    distinct.sort_unstable();
+    distinct.dedup();
+    if distinct.len() < 3
+        || distinct
+            .last()
+            .is_some_and(|&m| m as usize >= positions.len())
+    {
+        // Out-of-range indices cannot come from a valid reader; treat them like a collapsed face.
+        return Some(Defect::RepeatedIndex);
+    }
+    let pts: Vec<Point3<f64>> = vertices
+        .iter()
+        .filter_map(|&i| positions.get(i as usize).copied())
+        .collect();
+    let area = crate::geom::polygon_area(&pts);
+    if !(area >= opts.min_area) {
+        return Some(Defect::ZeroArea);
+    }
+    is_sliver(&pts, area, opts).then_some(Defect::Sliver)
+}
+
+/// Needle, cap or nearly collinear face: thin compared to its length.
+fn is_sliver(pts: &[Point3<f64>], area: f64, opts: &RepairOptions) -> bool {
+    let h = opts.effective_sliver_height();
+    let t = thickness(pts, area);
+    if t < h {
+        return true;
+    }
+    // Sharp angle alone is not enough: a 7 m x 5 cm wall strip has a 0.4 degree angle.
+    pts.len() == 3 && t < 10.0 * h && min_angle_deg(pts) < opts.min_angle_deg
+}
+
+/// 2·area / longest vertex-to-vertex distance: a triangle's height over its longest edge.
+pub fn thickness(pts: &[Point3<f64>], area: f64) -> f64 {
+    let mut longest2: f64 = 0.0;
+    for (i, a) in pts.iter().enumerate() {
+        for b in &pts[i + 1..] {
+            longest2 = longest2.max((b - a).norm_squared());
+        }
+    }
+    if longest2 > 0.0 {
+        2.0 * area / longest2.sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// Smallest interior angle of a triangle, degrees.
+fn min_angle_deg(p: &[Point3<f64>]) -> f64 {
+    let angle = |a: &Point3<f64>, b: &Point3<f64>, c: &Point3<f64>| {
+        let (u, v): (Vector3<f64>, Vector3<f64>) = (b - a, c - a);
+        u.cross(&v).norm().atan2(u.dot(&v)).to_degrees()
+    };
+    match p {
+        [a, b, c] => angle(a, b, c).min(angle(b, c, a)).min(angle(c, a, b)),
+        _ => 180.0,
+    }
+}
+
+/// The face's cycle started at its smallest index, in whichever direction makes the second
+/// entry smaller: equal for the same face regardless of starting vertex and orientation.
+fn canonical_cycle(v: &[u32]) -> Vec<u32> {
+    let n = v.len();
+    let Some(start) = (0..n).min_by_key(|&i| v[i]) else {
+        return Vec::new();
+    };
+    let fwd: Vec<u32> = (0..n).map(|k| v[(start + k) % n]).collect();
+    let bwd: Vec<u32> = (0..n).map(|k| v[(start + n - k) % n]).collect();
+    fwd.min(bwd)
+}
+
+/// A mesh of the kept faces with only the vertices they use, in original index order.
+fn compact(positions: &[Point3<f64>], mut faces: Vec<Face>, groups: Vec<String>) -> Mesh {
+    let mut used = vec![false; positions.len()];
+    for f in &faces {
+        for &i in &f.vertices {
+            used[i as usize] = true;
+        }
+    }
+    let mut map = vec![u32::MAX; positions.len()];
+    let mut out_pos = Vec::new();
+    for (i, p) in positions.iter().enumerate() {
+        if used[i] {
+            map[i] = out_pos.len() as u32;
+            out_pos.push(*p);
+        }
+    }
+    for f in &mut faces {
+        for i in &mut f.vertices {
+            *i = map[*i as usize];
+        }
+    }
+    Mesh {
+        positions: out_pos,
+        faces,
+        groups,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn p(x: f64, y: f64, z: f64) -> Point3<f64> {
+        Point3::new(x, y, z)
+    }
+
+    fn mesh(positions: Vec<Point3<f64>>, faces: &[(&[u32], u32)]) -> Mesh {
+        let ngroups = faces.iter().map(|f| f.1 + 1).max().unwrap_or(1);
+        Mesh {
+            positions,
+            faces: faces
+                .iter()
+                .map(|(v, g)| Face {
+                    vertices: v.to_vec(),
+                    group: *g,
+                })
+                .collect(),
+            groups: (0..ngroups).map(|g| format!("g{g}")).collect(),
+        }
+    }
+
+    fn unit_square() -> Vec<Point3<f64>> {
+        vec![p(0., 0., 0.), p(1., 0., 0.), p(1., 1., 0.), p(0., 1., 0.)]
+    }
+
+    fn run(m: &Mesh) -> (Mesh, RepairStats) {
+        repair(m, &RepairOptions::default())
+    }
+
+    #[test]
+    fn clean_mesh_is_unchanged() {
+        let m = mesh(unit_square(), &[(&[0, 1, 2], 0), (&[0, 2, 3], 0)]);
+        let (out, s) = run(&m);
+        assert_eq!(out, m);
+        assert!(s.is_noop(), "{s}");
+    }
+
+    #[test]
+    fn weld_merges_vertices_within_tolerance_onto_first() {
+        // Second triangle refers to copies of 0 and 2 that are 0.4 mm off.
+        let mut pos = unit_square();
+        pos.push(p(0.0004, 0.0, 0.0));
+        pos.push(p(1.0, 1.0, 0.0003));
+        let m = mesh(pos, &[(&[0, 1, 2], 0), (&[4, 5, 3], 0)]);
+        let (out, s) = run(&m);
+        assert_eq!(s.welded, 2);
+        assert_eq!(s.vertices_out, 4);
+        assert_eq!(out.positions, unit_square());
+        assert_eq!(out.faces[1].vertices, vec![0, 2, 3]);
+        assert_eq!(s.unused_removed, 0);
+        assert_eq!(s.faces_out, 2);
+    }
+
+    #[test]
+    fn weld_keeps_vertices_just_beyond_tolerance() {
+        let mut pos = unit_square();
+        pos.push(p(0.0011, 0.0, 0.0));
+        let m = mesh(pos, &[(&[0, 1, 2], 0), (&[4, 2, 3], 0)]);
+        let (_, s) = run(&m);
+        assert_eq!(s.welded, 0);
+        assert_eq!(s.vertices_out, 5);
+    }
+
+    #[test]
+    fn weld_is_not_transitive_chains_keep_leaders_apart() {
+        // 0.0, 0.8 mm, 1.6 mm: the middle joins the first; the last is 1.6 mm from the leader.
+        let pos = vec![
+            p(0., 0., 0.),
+            p(0.0008, 0., 0.),
+            p(0.0016, 0., 0.),
+            p(1., 0., 0.),
+            p(0., 1., 0.),
+        ];
+        let m = mesh(pos, &[(&[0, 3, 4], 0), (&[1, 3, 4], 1), (&[2, 3, 4], 2)]);
+        let (out, s) = run(&m);
+        assert_eq!(s.welded, 1);
+        assert_eq!(out.positions.len(), 4);
+        assert_eq!(out.positions[1], p(0.0016, 0., 0.));
+    }
+
+    #[test]
+    fn unused_vertices_are_removed_and_counted() {
+        let mut pos = unit_square();
+        pos.insert(1, p(5., 5., 5.));
+        let m = mesh(pos, &[(&[0, 2, 3], 0), (&[0, 3, 4], 0)]);
+        let (out, s) = run(&m);
+        assert_eq!(s.unused_removed, 1);
+        assert_eq!(s.vertices_out, 4);
+        assert_eq!(out.faces[0].vertices, vec![0, 1, 2]);
+        assert!((out.area() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn repeated_index_faces_are_dropped() {
+        let m = mesh(
+            unit_square(),
+            &[
+                (&[0, 1, 2], 0),
+                (&[0, 0, 2], 0),
+                (&[1, 2, 2, 1], 0),
+                (&[0, 2, 3, 0], 0),
+            ],
+        );
+        let (out, s) = run(&m);
+        assert_eq!(s.dropped_repeated_index, 2);
+        assert_eq!(out.faces.len(), 2);
+        // The closing repeat of the last face is removed, not the face.
+        assert_eq!(out.faces[1].vertices, vec![0, 2, 3]);
+    }
+
+    #[test]
+    fn welding_can_collapse_a_face_to_repeated_index() {
+        let mut pos = unit_square();
+        pos.push(p(1.0, 0.0005, 0.0));
+        let m = mesh(pos, &[(&[0, 1, 2], 0), (&[1, 4, 2], 0)]);
+        let (_, s) = run(&m);
+        assert_eq!(s.welded, 1);
+        assert_eq!(s.dropped_repeated_index, 1);
+        assert_eq!(s.faces_out, 1);
+    }
+
+    #[test]
+    fn zero_area_faces_are_dropped() {
+        let mut pos = unit_square();
+        pos.push(p(2., 0., 0.));
+        // 0, 1, 4 are exactly collinear; far apart so no weld.
+        let m = mesh(pos, &[(&[0, 1, 2], 0), (&[0, 1, 4], 0)]);
+        let (out, s) = run(&m);
+        assert_eq!(s.dropped_zero_area, 1);
+        assert_eq!(s.dropped_sliver, 0);
+        assert_eq!(out.faces.len(), 1);
+        // Vertex 3 was never used; vertex 4 only by the dropped face.
+        assert_eq!(s.unused_removed, 2);
+    }
+
+    #[test]
+    fn nearly_collinear_face_is_a_sliver() {
+        let pos = vec![
+            p(0., 0., 0.),
+            p(1., 0., 0.),
+            p(2., 0.0001, 0.),
+            p(0., 1., 0.),
+        ];
+        let m = mesh(pos, &[(&[0, 1, 2], 0), (&[0, 1, 3], 0)]);
+        let a = m.face_area(&m.faces[0]);
+        assert!(a > 1e-8, "area {a} must pass the zero-area test");
+        let (_, s) = run(&m);
+        assert_eq!(s.dropped_sliver, 1);
+        assert_eq!(s.dropped_zero_area, 0);
+    }
+
+    #[test]
+    fn needle_is_a_sliver() {
+        // One 5 mm edge against 1 m edges: thickness 5 mm (over 1 mm) but angle 0.29 degrees.
+        let pos = vec![p(0., 0., 0.), p(1., 0., 0.), p(1., 0.005, 0.)];
+        let m = mesh(pos, &[(&[0, 1, 2], 0)]);
+        assert!(thickness(&m.face_points(&m.faces[0]), m.face_area(&m.faces[0])) > 1e-3);
+        let (out, s) = run(&m);
+        assert_eq!(s.dropped_sliver, 1);
+        assert!(out.faces.is_empty());
+        assert_eq!(s.unused_removed, 3);
+    }
+
+    #[test]
+    fn cap_is_a_sliver() {
+        // Apex 3 mm above the middle of a 1 m edge: an angle near 180, two of 0.34 degrees.
+        let pos = vec![p(0., 0., 0.), p(1., 0., 0.), p(0.5, 0.003, 0.)];
+        let m = mesh(pos, &[(&[0, 1, 2], 0)]);
+        let (_, s) = run(&m);
+        assert_eq!(s.dropped_sliver, 1);
+        // The same cap 10 cm high is a legitimate (if flat) triangle.
+        let pos = vec![p(0., 0., 0.), p(1., 0., 0.), p(0.5, 0.1, 0.)];
+        let (_, s) = run(&mesh(pos, &[(&[0, 1, 2], 0)]));
+        assert_eq!(s.dropped_sliver, 0);
+    }
+
+    #[test]
+    fn thin_design_wall_strip_is_kept() {
+        // 7 m x 0.05 m strip split into two triangles: min angle 0.41 degrees, thickness 5 cm.
+        let pos = vec![
+            p(0., 0., 0.),
+            p(7., 0., 0.),
+            p(7., 0., 0.05),
+            p(0., 0., 0.05),
+        ];
+        let m = mesh(pos, &[(&[0, 1, 2], 0), (&[0, 2, 3], 0), (&[0, 1, 2, 3], 1)]);
+        let t = &m.face_points(&m.faces[0]);
+        assert!(min_angle_deg(t) < 0.5);
+        let (out, s) = run(&m);
+        assert!(s.is_noop(), "{s}");
+        assert_eq!(out, m);
+    }
+
+    #[test]
+    fn duplicates_in_a_group_are_dropped_whatever_start_or_orientation() {
+        let m = mesh(
+            unit_square(),
+            &[
+                (&[0, 1, 2, 3], 0),
+                (&[2, 3, 0, 1], 0),
+                (&[3, 2, 1, 0], 0),
+                (&[1, 0, 3, 2], 0),
+                (&[0, 1, 2], 0),
+            ],
+        );
+        let (out, s) = run(&m);
+        assert_eq!(s.dropped_duplicate, 3);
+        assert_eq!(out.faces.len(), 2);
+        assert_eq!(out.faces[0].vertices, vec![0, 1, 2, 3]);
+    }
+
+    #[test]
+    fn a_different_polygon_on_the_same_vertices_is_not_a_duplicate() {
+        let m = mesh(unit_square(), &[(&[0, 1, 2, 3], 0), (&[0, 2, 1, 3], 0)]);
+        let (_, s) = run(&m);
+        assert_eq!(s.dropped_duplicate, 0);
+    }
+
+    #[test]
+    fn duplicates_across_groups_are_kept() {
+        let m = mesh(unit_square(), &[(&[0, 1, 2, 3], 0), (&[3, 2, 1, 0], 1)]);
+        let (out, s) = run(&m);
+        assert_eq!(s.dropped_duplicate, 0);
+        assert_eq!(out.faces.len(), 2);
+        assert_eq!(out.faces[1].group, 1);
+    }
+
+    #[test]
+    fn causes_are_counted_in_order() {
+        // A face that is both collapsed by welding and zero-area counts once, as repeated index.
+        let mut pos = unit_square();
+        pos.push(p(0.0002, 0., 0.));
+        let m = mesh(pos, &[(&[0, 1, 2], 0), (&[0, 4, 1], 0), (&[0, 1, 2], 0)]);
+        let (_, s) = run(&m);
+        assert_eq!(
+            (
+                s.dropped_repeated_index,
+                s.dropped_zero_area,
+                s.dropped_duplicate
+            ),
+            (1, 0, 1)
+        );
+        assert_eq!(s.faces_in, s.faces_out + s.dropped_faces());
+        assert_eq!(s.vertices_in, s.vertices_out + s.welded + s.unused_removed);
+    }
+
+    #[test]
+    fn display_names_every_cause() {
+        let s = RepairStats {
+            dropped_sliver: 3,
+            dropped_zero_area: 6,
+            ..Default::default()
+        };
+        let t = s.to_string();
+        assert!(
+            t.contains("zero area 6") && t.contains("sliver 3") && t.contains("duplicate 0"),
+            "{t}"
+        );
+        let json = serde_json::to_value(s).unwrap();
+        assert_eq!(json["dropped_zero_area"], 6);
+    }
+
+    #[test]
+    fn out_of_range_indices_do_not_panic() {
+        let m = mesh(unit_square(), &[(&[0, 1, 9], 0), (&[0, 1, 2], 0)]);
+        let (out, s) = run(&m);
+        assert_eq!(s.dropped_repeated_index, 1);
+        assert_eq!(out.faces.len(), 1);
+    }
+
+    #[test]
+    fn georeferenced_coordinates_weld_like_local_ones() {
+        let o = Vector3::new(100_512.25, 196_233.75, 31.5);
+        let mut pos: Vec<_> = unit_square().into_iter().map(|q| q + o).collect();
+        pos.push(p(0.0004, 0.0, 0.0) + o);
+        let m = mesh(pos, &[(&[0, 1, 2], 0), (&[4, 2, 3], 0)]);
+        let (out, s) = run(&m);
+        assert_eq!(s.welded, 1);
+        assert!((out.area() - 1.0).abs() < 1e-6);
+    }
+
+    /// Random triangles on three planes, with near-duplicate vertices, collapsed, collinear
+    /// and repeated faces injected.
+    fn messy_mesh() -> impl Strategy<Value = Mesh> {
+        let pt = (0usize..3, 0.0..2.0f64, 0.0..2.0f64);
+        let jitter = (-0.0004..0.0004f64, -0.0004..0.0004f64, -0.0004..0.0004f64);
+        (
+            prop::collection::vec(pt, 4..40),
+            prop::collection::vec(jitter, 0..20),
+            prop::collection::vec((0usize..1000, 0usize..1000, 0usize..1000, 0u32..2), 1..60),
+            prop::collection::vec((0usize..6, 0usize..1000, 0usize..1000), 0..20),
+        )
+            .prop_map(|(base, jit, tris, inject)| {
+                let mut positions: Vec<Point3<f64>> = base
+                    .iter()
+                    .map(|&(plane, a, b)| match plane {
+                        0 => p(a, b, 0.0),
+                        1 => p(0.0, a, b),
+                        _ => p(a, 1.5, b),
+                    })
+                    .collect();
+                let nb = positions.len();
+                for (k, &(dx, dy, dz)) in jit.iter().enumerate() {
+                    positions.push(positions[k % nb] + Vector3::new(dx, dy, dz));
+                }
+                let n = positions.len();
+                let mut faces: Vec<Face> = tris
+                    .iter()
+                    .map(|&(a, b, c, g)| Face {
+                        vertices: vec![(a % n) as u32, (b % n) as u32, (c % n) as u32],
+                        group: g,
+                    })
+                    .collect();
+                for &(kind, i, j) in &inject {
+                    let f = faces[i % faces.len()].clone();
+                    let v = &f.vertices;
+                    let g = f.group;
+                    let inj = match kind {
+                        0 => vec![v[1], v[2], v[0]],
+                        1 => vec![v[2], v[1], v[0]],
+                        2 => vec![v[0], v[0], v[1]],
+                        3 => {
+                            let (a, b) = (positions[v[0] as usize], positions[v[1] as usize]);
+                            positions.push(nalgebra::center(&a, &b));
+                            vec![v[0], v[1], (positions.len() - 1) as u32]
+                        }
+                        4 => vec![v[0], v[1], v[2], ((j % n) as u32)],
+                        _ => {
+                            positions.push(
+                                positions[v[j % 3] as usize] + Vector3::new(0.0, 0.0003, 0.0),
+                            );
+                            vec![(positions.len() - 1) as u32, v[1], v[2]]
+                        }
+                    };
+                    faces.push(Face {
+                        vertices: inj,
+                        group: g,
+                    });
+                }
+                Mesh {
+                    positions,
+                    faces,
+                    groups: vec!["a".into(), "b".into()],
+                }
+            })
+    }
+
+    #[test]
+    fn messy_meshes_exercise_every_cause() {
+        // Guards the property test against a generator that never injects anything.
+        use proptest::strategy::ValueTree;
+        let mut runner = proptest::test_runner::TestRunner::deterministic();
+        let mut total = RepairStats::default();
+        for _ in 0..64 {
+            let m = messy_mesh().new_tree(&mut runner).unwrap().current();
+            let (_, s) = repair(&m, &RepairOptions::default());
+            total.welded += s.welded;
+            total.dropped_repeated_index += s.dropped_repeated_index;
+            total.dropped_zero_area += s.dropped_zero_area;
+            total.dropped_duplicate += s.dropped_duplicate;
+        }
+        assert!(
+            total.welded > 0 && total.dropped_repeated_index > 0,
+            "{total}"
+        );
+        assert!(
+            total.dropped_zero_area > 0 && total.dropped_duplicate > 0,
+            "{total}"
+        );
+    }
+
+    proptest! {
+        #[test]
+        fn repair_is_idempotent_and_welds_apart(m in messy_mesh()) {
+            let opts = RepairOptions::default();
+            let (once, s1) = repair(&m, &opts);
+            let (twice, s2) = repair(&once, &opts);
+            prop_assert!(s2.is_noop(), "second pass changed: {}", s2);
+            prop_assert_eq!(&twice, &once);
+            prop_assert_eq!(s1.faces_in, s1.faces_out + s1.dropped_faces());
+            prop_assert_eq!(s1.vertices_in, s1.vertices_out + s1.welded + s1.unused_removed);
+            // Leaders are pairwise farther apart than the tolerance (brute force).
+            for (i, a) in once.positions.iter().enumerate() {
+                for b in &once.positions[i + 1..] {
+                    prop_assert!((a - b).norm() > opts.weld_tol);
+                }
+            }
+            // Deterministic: the same input gives the same output.
+            let (again, s3) = repair(&m, &opts);
+            prop_assert_eq!(&again, &once);
+            prop_assert_eq!(s3, s1);
+            for f in &once.faces {
+                prop_assert!(once.face_area(f) >= opts.min_area);
+            }
+        }
+    }
+}
