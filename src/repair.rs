@@ -295,7 +295,7 @@ fn classify(positions: &[Point3<f64>], vertices: &[u32], opts: &RepairOptions) -
         .filter_map(|&i| positions.get(i as usize).copied())
         .collect();
     let area = crate::geom::polygon_area(&pts);
-    if !(area >= opts.min_area) {
+    if area.is_nan() || area < opts.min_area {
         return Some(Defect::ZeroArea);
     }
     is_sliver(&pts, area, opts).then_some(Defect::Sliver)

@@ -1,3 +1,8 @@
 //! Segmentation into planar regions: meshes by connectivity, point clouds by region growing.
 
 pub mod mesh;
+
+pub use mesh::{
+    coplanar_regions, coplanar_regions_by_group, region_surfaces, segment_mesh, MeshRegion,
+    SegmentOptions, SegmentStats,
+};
