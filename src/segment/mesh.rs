@@ -374,16 +374,28 @@ fn fits(
 /// Design-style surfaces of mesh regions: id `r{k}` with `k` the index into `regions`, element
 /// index 0 (a scan mesh has no elements), frame on the region plane with the contract's axes
 /// and the faces' normal, rings from the region boundary (outer counter-clockwise, holes
-/// clockwise, exactly collinear corners removed), area the sum of face areas.
+/// clockwise, exactly collinear corners removed), area the sum of face areas. Every hole is
+/// kept; see [`region_surfaces_with`] to leave out the specks a noisy scan mesh leaves.
 pub fn region_surfaces(mesh: &Mesh, regions: &[MeshRegion]) -> Vec<Surface> {
+    region_surfaces_with(mesh, regions, 0.0)
+}
+
+/// Like [`region_surfaces`], but holes smaller than `min_hole_area` (m²) are left out of the
+/// rings (single rejected faces and dropped slivers inside a scan region; the area stays the
+/// sum of face areas).
+pub fn region_surfaces_with(
+    mesh: &Mesh,
+    regions: &[MeshRegion],
+    min_hole_area: f64,
+) -> Vec<Surface> {
     regions
         .iter()
         .enumerate()
-        .filter_map(|(k, r)| region_surface(mesh, k, r))
+        .filter_map(|(k, r)| region_surface(mesh, k, r, min_hole_area))
         .collect()
 }
 
-fn region_surface(mesh: &Mesh, k: usize, r: &MeshRegion) -> Option<Surface> {
+fn region_surface(mesh: &Mesh, k: usize, r: &MeshRegion, min_hole_area: f64) -> Option<Surface> {
     let first = r
         .faces
         .iter()
@@ -424,7 +436,13 @@ fn region_surface(mesh: &Mesh, k: usize, r: &MeshRegion) -> Option<Surface> {
         }
     }
     let loops = boundary_loops(mesh, &r.faces);
-    let rings = rings_in_frame(mesh, &loops, &frame);
+    let mut rings = rings_in_frame(mesh, &loops, &frame);
+    let holes = rings.split_off(rings.len().min(1));
+    rings.extend(
+        holes
+            .into_iter()
+            .filter(|r| signed_area_2d(r).abs() >= min_hole_area),
+    );
     Some(Surface {
         id: format!("r{k}"),
         element: 0,
@@ -1068,6 +1086,10 @@ mod tests {
         let ring_area: f64 = s.rings.iter().map(|r| signed_area_2d(r)).sum();
         assert!((ring_area - s.area).abs() < 1e-12);
         assert_eq!(s.dims(), [4.0, 3.0]);
+        assert_eq!(region_surfaces_with(&m, &r, 0.5)[0].rings.len(), 2);
+        let filtered = &region_surfaces_with(&m, &r, 1.5)[0];
+        assert_eq!(filtered.rings.len(), 1);
+        assert!((filtered.area - 11.0).abs() < 1e-12);
     }
 
     #[test]

@@ -3,6 +3,6 @@
 pub mod mesh;
 
 pub use mesh::{
-    coplanar_regions, coplanar_regions_by_group, region_surfaces, segment_mesh, MeshRegion,
-    SegmentOptions, SegmentStats,
+    coplanar_regions, coplanar_regions_by_group, region_surfaces, region_surfaces_with,
+    segment_mesh, MeshRegion, SegmentOptions, SegmentStats,
 };
