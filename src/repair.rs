@@ -126,6 +126,28 @@ enum Defect {
 /// duplicate an earlier face of the same group (in that order), and removes unused vertices.
 /// Groups are kept; duplicates across different groups are kept (touching elements).
 /// Deterministic and idempotent: repairing the result again changes nothing.
+///
+/// ```
+/// use plumb::geom::Point3;
+/// use plumb::mesh::{Face, Mesh};
+/// use plumb::repair::{repair, RepairOptions};
+///
+/// // Two triangles of a unit square; the second uses a copy of vertex 0 that is 0.2 mm off,
+/// // and a third face is the first one again, started elsewhere.
+/// let positions = vec![
+///     Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 0.0),
+///     Point3::new(1.0, 1.0, 0.0), Point3::new(0.0, 1.0, 0.0),
+///     Point3::new(0.0002, 0.0, 0.0),
+/// ];
+/// let faces = [[0, 1, 2], [4, 2, 3], [1, 2, 0]]
+///     .map(|v| Face { vertices: v.to_vec(), group: 0 })
+///     .to_vec();
+/// let mesh = Mesh { positions, faces, groups: vec![String::new()] };
+/// let (fixed, stats) = repair(&mesh, &RepairOptions::default());
+/// assert_eq!((stats.welded, stats.dropped_duplicate), (1, 1));
+/// assert_eq!((fixed.positions.len(), fixed.faces.len()), (4, 2));
+/// assert!(repair(&fixed, &RepairOptions::default()).1.is_noop());
+/// ```
 pub fn repair(mesh: &Mesh, opts: &RepairOptions) -> (Mesh, RepairStats) {
     let mut stats = RepairStats {
         vertices_in: mesh.positions.len(),
@@ -164,7 +186,9 @@ pub fn repair(mesh: &Mesh, opts: &RepairOptions) -> (Mesh, RepairStats) {
     let out = compact(&mesh.positions, kept, mesh.groups.clone());
     stats.vertices_out = out.positions.len();
     stats.faces_out = out.faces.len();
-    stats.unused_removed = stats.vertices_in - stats.vertices_out - stats.welded;
+    stats.unused_removed = stats
+        .vertices_in
+        .saturating_sub(stats.vertices_out + stats.welded);
     (out, stats)
 }
 

@@ -63,6 +63,26 @@ pub struct SegmentStats {
 }
 
 /// Coplanar regions of the whole mesh, ignoring groups; by decreasing area.
+///
+/// ```
+/// use plumb::geom::Point3;
+/// use plumb::mesh::{Face, Mesh};
+/// use plumb::segment::{coplanar_regions, region_surfaces, SegmentOptions};
+///
+/// // A floor quad and a wall quad sharing an edge: two regions.
+/// let positions = [[0., 0., 0.], [2., 0., 0.], [2., 1., 0.], [0., 1., 0.], [2., 0., 1.], [0., 0., 1.]]
+///     .map(|[x, y, z]| Point3::new(x, y, z))
+///     .to_vec();
+/// let faces = vec![
+///     Face { vertices: vec![0, 1, 2, 3], group: 0 },
+///     Face { vertices: vec![0, 5, 4, 1], group: 0 },
+/// ];
+/// let mesh = Mesh { positions, faces, groups: vec![String::new()] };
+/// let regions = coplanar_regions(&mesh, &SegmentOptions::default());
+/// assert_eq!(regions.len(), 2);
+/// let surfaces = region_surfaces(&mesh, &regions);
+/// assert_eq!(surfaces[1].dims(), [2.0, 1.0]);
+/// ```
 pub fn coplanar_regions(mesh: &Mesh, opts: &SegmentOptions) -> Vec<MeshRegion> {
     segment_mesh(mesh, opts, false).0
 }
