@@ -5,6 +5,10 @@
 //! and all its vertices lie within `plane_tol` of the region's current plane (through the
 //! area-weighted centroid, along the mean normal). Testing against the region rather than the
 //! neighbour keeps regions from drifting around curved or stepped geometry.
+//! Faces are tested against the plane as it was when they joined; the final plane moves a
+//! little as the region grows, so on noisy scans a few early faces can end slightly outside
+//! the tolerances of the final plane (on the RGB-D test mesh: 2.3 cm and 21 degrees at worst,
+//! medians 2 mm and 3 degrees).
 //!
 //! Run [`crate::repair::repair`] first: faces are adjacent only when they share a vertex, so
 //! unwelded duplicates split a surface, and zero-area or sliver faces bridge separate surfaces.
