@@ -320,23 +320,35 @@ fn cluster_faces(solid: &Solid, opts: &SurfaceOptions) -> Vec<Cluster> {
     // Largest first: the plane of a cluster is set by its biggest face, not by a sliver.
     faces.sort_by(|a, b| b.2.total_cmp(&a.2).then(a.0.cmp(&b.0)));
     let cos_tol = opts.coplanar_angle_deg.to_radians().cos();
-    let mut clusters: Vec<(Vector3<f64>, f64, Vector3<f64>, f64, Vec<usize>)> = Vec::new();
+    // Seed normal and offset come from the cluster's largest face; the sum is area-weighted.
+    struct Seed {
+        normal: Vector3<f64>,
+        offset: f64,
+        nsum: Vector3<f64>,
+        faces: Vec<usize>,
+    }
+    let mut clusters: Vec<Seed> = Vec::new();
     for (i, n, a, c) in faces {
         let hit = clusters.iter_mut().find(|cl| {
-            cl.0.dot(&n) >= cos_tol && (cl.0.dot(&c.coords) - cl.1).abs() <= opts.coplanar_dist
+            cl.normal.dot(&n) >= cos_tol
+                && (cl.normal.dot(&c.coords) - cl.offset).abs() <= opts.coplanar_dist
         });
         match hit {
             Some(cl) => {
-                cl.2 += n * a;
-                cl.3 += a;
-                cl.4.push(i);
+                cl.nsum += n * a;
+                cl.faces.push(i);
             }
-            None => clusters.push((n, n.dot(&c.coords), n * a, a, vec![i])),
+            None => clusters.push(Seed {
+                normal: n,
+                offset: n.dot(&c.coords),
+                nsum: n * a,
+                faces: vec![i],
+            }),
         }
     }
     clusters
         .into_iter()
-        .map(|(_, _, nsum, _, faces)| {
+        .map(|Seed { nsum, faces, .. }| {
             let normal = UnitVector3::new_normalize(nsum);
             let mut wsum = 0.0;
             let mut osum = 0.0;
@@ -1044,6 +1056,55 @@ pub(crate) mod tests {
         let s = visible_surfaces(&d, &SurfaceOptions::default());
         let top = with_normal(&of(&s, &d, "s1"), [0., 0., 1.]);
         assert!((top[0].area - (30.0 - 0.6)).abs() < 1e-6);
+    }
+
+    /// 4 storeys x (1 slab + 49 walls in a 6 x 6 room grid) = 200 elements.
+    pub(crate) fn grid_building() -> Vec<Mesh> {
+        let mut out = Vec::new();
+        for st in 0..4 {
+            let z0 = st as f64 * 3.2;
+            out.push(box_mesh(
+                &format!("s{st}"),
+                [0., 0., z0 - 0.2],
+                [30.2, 30.2, z0],
+            ));
+            for a in 0..7 {
+                let y = a as f64 * 5.0;
+                out.push(box_mesh(
+                    &format!("wx{st}_{a}"),
+                    [0., y, z0],
+                    [30.2, y + 0.2, z0 + 3.0],
+                ));
+            }
+            for a in 0..7 {
+                for b in 0..6 {
+                    let (x, y) = (a as f64 * 5.0, b as f64 * 5.0);
+                    out.push(box_mesh(
+                        &format!("wy{st}_{a}_{b}"),
+                        [x, y + 0.2, z0],
+                        [x + 0.2, y + 5.0, z0 + 3.0],
+                    ));
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn two_hundred_elements_are_fast() {
+        let d = design_of(&grid_building());
+        assert_eq!(d.elements.len(), 200);
+        let t = std::time::Instant::now();
+        let s = visible_surfaces(&d, &SurfaceOptions::default());
+        let dt = t.elapsed().as_secs_f64();
+        println!("200 elements: {} surfaces in {dt:.3} s", s.len());
+        // Every y-wall segment keeps its two long faces; each room floor is one slab-top part.
+        let floors = s
+            .iter()
+            .filter(|x| x.frame.normal.z > 0.99 && d.elements[x.element].name.starts_with('s'))
+            .count();
+        assert_eq!(floors, 4 * 36);
+        assert!(dt < 10.0, "{dt} s (debug build)");
     }
 
     #[test]

@@ -192,7 +192,7 @@ impl TriMesh {
             return false;
         }
         let dirs = [
-            Vector3::new(0.5773, 0.4082, 0.7071),
+            Vector3::new(0.57, 0.41, 0.71),
             Vector3::new(-0.6, 0.5291, -0.6),
             Vector3::new(0.2673, -0.8018, 0.5345),
         ];
@@ -929,6 +929,34 @@ mod tests {
         let zones = assign_zones(&d, &mut s, None);
         assert_eq!(zones.len(), 3);
         check(&s, &d, "z_in_1", "z_in_2", true, 5.0e5);
+    }
+
+    #[test]
+    fn derived_zones_of_a_200_element_building() {
+        let d = design_of(&crate::design::surfaces::tests::grid_building());
+        let mut s = visible_surfaces(&d, &SurfaceOptions::default());
+        let t = std::time::Instant::now();
+        let zones = assign_zones(&d, &mut s, None);
+        let dt = t.elapsed().as_secs_f64();
+        let rooms = zones
+            .iter()
+            .filter(|z| z.kind == ZoneKind::Interior)
+            .count();
+        let unzoned = s.iter().filter(|x| x.zone.is_none()).count();
+        println!(
+            "200 elements: {rooms} rooms, {unzoned} of {} surfaces unzoned, {dt:.3} s",
+            s.len()
+        );
+        assert_eq!(rooms, 4 * 36);
+        // Every room-floor part faces a room, each a different one.
+        let mut floor_rooms: Vec<&str> = s
+            .iter()
+            .filter(|x| x.frame.normal.z > 0.99 && d.elements[x.element].name.starts_with('s'))
+            .filter_map(|x| x.zone.as_deref())
+            .collect();
+        floor_rooms.sort_unstable();
+        floor_rooms.dedup();
+        assert_eq!(floor_rooms.len(), 4 * 36);
     }
 
     #[test]
