@@ -18,6 +18,11 @@
 //! 4. The difference splits into connected polygons; slivers (area < `min_area` or
 //!    area / perimeter < 1 mm, i.e. narrower than about 2 mm) are dropped.
 //!
+//! Each part's frame has its origin at the part's area centroid (on the plane) and the
+//! contract's axes for its outward normal; rings are in that frame, open (no repeated closing
+//! point), outer counter-clockwise then holes clockwise. The clipper works on a 2^29 grid over
+//! the plane's extent, so coordinates are exact to about 2e-9 per metre of extent.
+//!
 //! Coplanar faces of different elements are never merged; flush faces of two elements give two
 //! surfaces. Overlapping coplanar same-direction faces of two elements both stay visible.
 
@@ -759,6 +764,10 @@ pub(crate) mod tests {
         assert!((f[0].frame.u.into_inner() - Vector3::x()).norm() < 1e-12);
         assert!((f[0].frame.v.into_inner() - Vector3::z()).norm() < 1e-12);
         assert!(close(f[0].dims(), [0.3, 3.0], 1e-6), "{:?}", f[0].dims());
+        let err = (f[0].dims()[0] - 0.3)
+            .abs()
+            .max((f[0].dims()[1] - 3.0).abs());
+        println!("single box: dims error {err:.2e} m");
         assert!((f[0].area - 0.9).abs() < 1e-6);
         assert!((f[0].centroid - Point3::new(0.15, 0.0, 1.5)).norm() < 1e-6);
         let top = with_normal(&s.iter().collect::<Vec<_>>(), [0., 0., 1.]);
