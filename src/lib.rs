@@ -16,6 +16,7 @@ pub mod cloud;
 pub mod design;
 pub mod error;
 pub mod geom;
+pub mod matching;
 pub mod mesh;
 pub mod progress;
 pub mod read;
