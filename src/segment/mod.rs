@@ -1,5 +1,6 @@
 //! Segmentation into planar regions: meshes by connectivity, point clouds by region growing.
 
+pub mod cloud;
 pub mod mesh;
 
 pub use mesh::{
