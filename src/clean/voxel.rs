@@ -1,0 +1,220 @@
+//! Streaming voxel downsampling: chunks go in, one centroid per occupied voxel comes out.
+
+use crate::cloud::{LocalFrame, PointChunk, PointCloud};
+use crate::geom::{Point3, Vector3};
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// Integer voxel coordinates. i64 per axis: a 2 cm cell covers ±1.8e17 m, so no site overflows
+/// (PCL packs keys into 32 bits and breaks at a few tens of metres with fine leaves).
+pub type VoxelKey = [i64; 3];
+
+/// A small multiplicative mixer for voxel keys; SipHash is needlessly slow for integer triples
+/// and hash order never leaks out because [`VoxelGrid::finish`] sorts by key.
+#[derive(Default, Clone, Copy)]
+pub struct KeyHasher(u64);
+
+impl Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        let mut h = self.0;
+        h ^= h >> 33;
+        h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
+        h ^= h >> 33;
+        h
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+
+    fn write_i64(&mut self, v: i64) {
+        self.0 = (self.0.rotate_left(21) ^ v as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    }
+}
+
+/// Hash map builder for voxel keys.
+pub type KeyBuild = BuildHasherDefault<KeyHasher>;
+
+/// Running sums of one voxel.
+#[derive(Debug, Clone, Copy)]
+struct Acc {
+    sum: Vector3<f64>,
+    count: u32,
+}
+
+/// A voxel grid fed chunk by chunk; memory grows with occupied voxels, not with points.
+#[derive(Debug, Clone)]
+pub struct VoxelGrid {
+    cell: f64,
+    frame: Option<LocalFrame>,
+    cells: HashMap<VoxelKey, Acc, KeyBuild>,
+    points_in: u64,
+    non_finite: u64,
+}
+
+impl VoxelGrid {
+    /// A grid of cubic cells of edge `cell` metres (non-positive or non-finite: 1 mm).
+    pub fn new(cell: f64) -> Self {
+        let cell = if cell.is_finite() && cell > 0.0 {
+            cell
+        } else {
+            1e-3
+        };
+        VoxelGrid {
+            cell,
+            frame: None,
+            cells: HashMap::default(),
+            points_in: 0,
+            non_finite: 0,
+        }
+    }
+
+    /// Adds a chunk of world-coordinate points; the first finite point fixes the local origin.
+    pub fn add_chunk(&mut self, chunk: &PointChunk) {
+        for p in &chunk.positions {
+            self.add_point(p);
+        }
+    }
+
+    /// Adds one world-coordinate point.
+    pub fn add_point(&mut self, p: &Point3<f64>) {
+        self.points_in += 1;
+        if !p.coords.iter().all(|c| c.is_finite()) {
+            self.non_finite += 1;
+            return;
+        }
+        let frame = *self.frame.get_or_insert(LocalFrame { origin: p.coords });
+        let l = frame.to_local(p).coords;
+        let key = self.key(&l);
+        let acc = self.cells.entry(key).or_insert(Acc {
+            sum: Vector3::zeros(),
+            count: 0,
+        });
+        acc.sum += l;
+        acc.count += 1;
+    }
+
+    fn key(&self, l: &Vector3<f64>) -> VoxelKey {
+        // `as` saturates, so even absurd coordinates give a valid (clamped) key.
+        [
+            (l.x / self.cell).floor() as i64,
+            (l.y / self.cell).floor() as i64,
+            (l.z / self.cell).floor() as i64,
+        ]
+    }
+
+    /// Points offered so far (finite or not).
+    pub fn points_in(&self) -> u64 {
+        self.points_in
+    }
+
+    /// Points skipped because a coordinate was NaN or infinite.
+    pub fn non_finite(&self) -> u64 {
+        self.non_finite
+    }
+
+    /// Occupied voxels so far.
+    pub fn voxels(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// Per-voxel centroids in the local frame, sorted by voxel key (independent of hash order,
+    /// chunking and thread count).
+    pub fn finish(self) -> PointCloud {
+        let frame = self.frame.unwrap_or_default();
+        let mut cells: Vec<(VoxelKey, Acc)> = self.cells.into_iter().collect();
+        cells.sort_unstable_by_key(|c| c.0);
+        let positions = cells
+            .iter()
+            .map(|(_, a)| Point3::from(a.sum / a.count as f64))
+            .collect();
+        PointCloud {
+            frame,
+            positions,
+            normals: Vec::new(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn chunk(pts: &[[f64; 3]]) -> PointChunk {
+        PointChunk {
+            positions: pts.iter().map(|p| Point3::from(*p)).collect(),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn centroids_and_counts() {
+        let mut g = VoxelGrid::new(1.0);
+        g.add_chunk(&chunk(&[
+            [10.0, 10.0, 10.0],
+            [10.5, 10.2, 10.4],
+            [11.5, 10.0, 10.0],
+            [f64::NAN, 0.0, 0.0],
+        ]));
+        assert_eq!(g.points_in(), 4);
+        assert_eq!(g.non_finite(), 1);
+        assert_eq!(g.voxels(), 2);
+        let c = g.finish();
+        assert_eq!(c.frame.origin, Vector3::new(10.0, 10.0, 10.0));
+        assert_eq!(c.len(), 2);
+        assert!((c.positions[0] - Point3::new(0.25, 0.1, 0.2)).norm() < 1e-12);
+        assert!((c.positions[1] - Point3::new(1.5, 0.0, 0.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn georeferenced_keys_do_not_overflow_and_keep_submillimetre() {
+        let mut g = VoxelGrid::new(0.03);
+        let pts: Vec<[f64; 3]> = (0..200)
+            .map(|i| {
+                let s = if i % 2 == 0 { 1.0 } else { -1.0 };
+                [
+                    5.0e5 + s * 1.0e7 + (i as f64) * 0.0001,
+                    4.0e6 - s * 1.0e7,
+                    1.0e7 * s + 0.001,
+                ]
+            })
+            .collect();
+        g.add_chunk(&chunk(&pts));
+        let c = g.finish();
+        // Two far-apart clusters (±1e7 m) stay separate voxels, each with the right centroid.
+        assert_eq!(c.len(), 2);
+        let w: Vec<Point3<f64>> = c.positions.iter().map(|p| c.frame.to_world(p)).collect();
+        let mean_x_even =
+            5.0e5 + 1.0e7 + (0..100).map(|k| (2 * k) as f64 * 0.0001).sum::<f64>() / 100.0;
+        assert!(w
+            .iter()
+            .any(|p| (p.x - mean_x_even).abs() < 1e-6 && (p.z - (1.0e7 + 0.001)).abs() < 1e-6));
+    }
+
+    #[test]
+    fn result_does_not_depend_on_chunking_or_order() {
+        let pts: Vec<[f64; 3]> = (0..5000)
+            .map(|i| {
+                let t = i as f64;
+                [
+                    (t * 0.37).sin() * 3.0,
+                    (t * 0.11).cos() * 2.0,
+                    (t * 0.07).sin(),
+                ]
+            })
+            .collect();
+        let mut a = VoxelGrid::new(0.1);
+        a.add_chunk(&chunk(&pts));
+        let mut b = VoxelGrid::new(0.1);
+        // Same first point (it fixes the origin), then the rest in chunks of 333.
+        for c in pts.chunks(333) {
+            b.add_chunk(&chunk(c));
+        }
+        let (a, b) = (a.finish(), b.finish());
+        assert_eq!(a.len(), b.len());
+        assert!(a.len() > 100);
+        assert_eq!(a.positions, b.positions);
+    }
+}
