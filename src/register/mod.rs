@@ -1,1 +1,465 @@
 //! Registration of the scan to the design: coarse alignment, then robust point-to-plane ICP.
+//!
+//! No initial pose is needed: [`coarse`] levels the scan, proposes yaw candidates from normal
+//! azimuths and translations from plane-offset histograms; each candidate gets a short wide ICP
+//! and the best inlier score wins; [`icp`] then refines it with a shrinking robust scale so that
+//! surfaces built elsewhere do not drag the alignment. Every step is deterministic: parallel
+//! work is collected in order and summed sequentially.
+
+pub mod coarse;
+pub mod icp;
+pub mod target;
+
+pub use target::{sample_surfaces, Target};
+
+use crate::clean::{normals::estimate_normals, Knn};
+use crate::cloud::PointCloud;
+use crate::geom::{iso_to_rows, Isometry3, Point3, Translation3, Vector3};
+use crate::{Error, Result};
+use icp::{icp, inlier_stats, IcpParams};
+use serde::{Serialize, Serializer};
+use std::path::PathBuf;
+
+/// Registration parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RegisterOptions {
+    /// The scan's file, named in errors.
+    pub scan_path: PathBuf,
+    /// Scan points used per coarse candidate (deterministic stride subsample).
+    pub coarse_points: usize,
+    /// Scan points used by the fine ICP.
+    pub icp_points: usize,
+    /// Fine ICP parameters.
+    pub fine: IcpParams,
+    /// Candidate scoring: a pair is an inlier within this distance, metres ...
+    pub score_distance: f64,
+    /// ... and with normals within this angle, degrees.
+    pub score_angle_deg: f64,
+    /// Histogram bin for the translation search, metres.
+    pub offset_bin: f64,
+    /// Translation hypotheses kept per horizontal axis.
+    pub offsets_per_axis: usize,
+    /// Neighbours for normals when the scan has none.
+    pub normal_k: usize,
+}
+
+impl Default for RegisterOptions {
+    fn default() -> Self {
+        RegisterOptions {
+            scan_path: PathBuf::from("scan"),
+            coarse_points: 4000,
+            icp_points: 60_000,
+            fine: IcpParams {
+                scale_start: 0.1,
+                ..IcpParams::default()
+            },
+            score_distance: 0.03,
+            score_angle_deg: 20.0,
+            offset_bin: 0.01,
+            offsets_per_axis: 2,
+            normal_k: 16,
+        }
+    }
+}
+
+fn rows<S: Serializer>(iso: &Isometry3<f64>, s: S) -> std::result::Result<S::Ok, S::Error> {
+    iso_to_rows(iso).serialize(s)
+}
+
+/// The registration result and its quality figures.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Registration {
+    /// Scan WORLD coordinates → design coordinates.
+    #[serde(serialize_with = "rows")]
+    pub transform: Isometry3<f64>,
+    /// Scan LOCAL coordinates (the cloud's frame) → design coordinates.
+    #[serde(skip)]
+    pub local_transform: Isometry3<f64>,
+    /// RMS point-to-plane residual of the inliers, metres.
+    pub rmse_m: f64,
+    /// Fraction of scan points with a correspondence within the final inlier distance.
+    pub fitness: f64,
+    /// The final inlier distance, metres.
+    pub inlier_distance_m: f64,
+    /// Fine ICP iterations.
+    pub iterations: usize,
+    /// Coarse candidates (yaw × translation hypotheses) tried.
+    pub candidates_tried: usize,
+}
+
+/// Deterministic stride subsample of `0..n`, at most `m` indices.
+fn stride(n: usize, m: usize) -> Vec<usize> {
+    if n <= m {
+        return (0..n).collect();
+    }
+    (0..m).map(|i| i * n / m).collect()
+}
+
+/// Registers the cleaned scan (local frame; normals estimated here if missing) onto the
+/// sampled design.
+pub fn register(
+    scan: &PointCloud,
+    target: &Target,
+    opts: &RegisterOptions,
+) -> Result<Registration> {
+    let bad = |what: String| Error::unusable(&opts.scan_path, what);
+    if scan.len() < 10 {
+        return Err(bad(format!(
+            "registration needs at least 10 scan points, got {}",
+            scan.len()
+        )));
+    }
+    if target.len() < 10 || target.normals.len() != target.len() {
+        return Err(bad(format!(
+            "registration needs at least 10 design samples, got {}",
+            target.len()
+        )));
+    }
+    if !scan
+        .positions
+        .iter()
+        .all(|p| p.coords.iter().all(|c| c.is_finite()))
+    {
+        return Err(bad("scan has non-finite coordinates".into()));
+    }
+    let normals = if scan.normals.len() == scan.len() {
+        scan.normals.clone()
+    } else {
+        estimate_normals(&scan.positions, opts.normal_k).normals
+    };
+    let pick = |idx: &[usize]| -> (Vec<Point3<f64>>, Vec<Vector3<f64>>) {
+        (
+            idx.iter().map(|&i| scan.positions[i]).collect(),
+            idx.iter().map(|&i| normals[i]).collect(),
+        )
+    };
+    let (fine_p, fine_n) = pick(&stride(scan.len(), opts.icp_points.max(10)));
+    let (coarse_p, coarse_n) = pick(&stride(scan.len(), opts.coarse_points.max(10)));
+    let tree = Knn::new(&target.points);
+
+    let (best, tried) = coarse_search(&fine_p, &fine_n, &coarse_p, &coarse_n, target, &tree, opts);
+    let fine = icp(&fine_p, &fine_n, target, &tree, best, &opts.fine);
+    let dist = fine.scale.max(opts.fine.scale_floor);
+    let (fitness, rmse) = inlier_stats(
+        &scan.positions,
+        &normals,
+        target,
+        &tree,
+        &fine.transform,
+        dist,
+        opts.fine.search_slack,
+        opts.fine.max_normal_angle_deg,
+    );
+    if fitness == 0.0 {
+        return Err(bad(
+            "registration found no scan point on any design surface".into(),
+        ));
+    }
+    let local = fine.transform;
+    let world = local * Translation3::from(-scan.frame.origin);
+    Ok(Registration {
+        transform: world,
+        local_transform: local,
+        rmse_m: rmse,
+        fitness,
+        inlier_distance_m: dist,
+        iterations: fine.iterations,
+        candidates_tried: tried,
+    })
+}
+
+/// Tries every yaw × translation hypothesis with a short wide ICP on a small subsample and
+/// returns the best by (inlier fraction, then lower rmse), with the number tried.
+fn coarse_search(
+    hist_p: &[Point3<f64>],
+    hist_n: &[Vector3<f64>],
+    cp: &[Point3<f64>],
+    cn: &[Vector3<f64>],
+    target: &Target,
+    tree: &Knn,
+    opts: &RegisterOptions,
+) -> (Isometry3<f64>, usize) {
+    let level = coarse::level_rotation(hist_n);
+    let lev_n: Vec<Vector3<f64>> = hist_n.iter().map(|n| level * n).collect();
+    let wide = IcpParams {
+        max_iterations: 15,
+        scale_start: 0.4,
+        scale_floor: 0.03,
+        scale_decay: 0.75,
+        search_slack: 0.05,
+        ..IcpParams::default()
+    };
+    let mut best: Option<(f64, f64, Isometry3<f64>)> = None;
+    let mut tried = 0;
+    for theta in coarse::yaw_candidates(&lev_n, target) {
+        let rot = coarse::yaw(theta) * level;
+        let rp: Vec<Point3<f64>> = hist_p.iter().map(|p| rot * p).collect();
+        let rn: Vec<Vector3<f64>> = hist_n.iter().map(|n| rot * n).collect();
+        let k = opts.offsets_per_axis.max(1);
+        let or0 = |v: Vec<f64>| if v.is_empty() { vec![0.0] } else { v };
+        let dx = or0(coarse::axis_offsets(
+            &rp,
+            &rn,
+            target,
+            &Vector3::x(),
+            opts.offset_bin,
+            k,
+        ));
+        let dy = or0(coarse::axis_offsets(
+            &rp,
+            &rn,
+            target,
+            &Vector3::y(),
+            opts.offset_bin,
+            k,
+        ));
+        let dz = or0(coarse::axis_offsets(
+            &rp,
+            &rn,
+            target,
+            &Vector3::z(),
+            opts.offset_bin,
+            1,
+        ));
+        for &x in &dx {
+            for &y in &dy {
+                let init = Isometry3::from_parts(Translation3::new(x, y, dz[0]), rot);
+                let r = icp(cp, cn, target, tree, init, &wide);
+                let (fit, rmse) = inlier_stats(
+                    cp,
+                    cn,
+                    target,
+                    tree,
+                    &r.transform,
+                    opts.score_distance,
+                    0.03,
+                    opts.score_angle_deg,
+                );
+                tried += 1;
+                let better = match &best {
+                    None => true,
+                    Some((bf, br, _)) => {
+                        fit > *bf + 1e-12 || ((fit - bf).abs() <= 1e-12 && rmse < *br)
+                    }
+                };
+                if better {
+                    best = Some((fit, rmse, r.transform));
+                }
+            }
+        }
+    }
+    (best.map_or_else(Isometry3::identity, |b| b.2), tried)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::target::tests::rect;
+    use super::*;
+    use crate::design::Surface;
+    use crate::geom::UnitQuaternion;
+    use proptest::prelude::*;
+    use rand::{rngs::SmallRng, Rng, SeedableRng};
+    use rand_distr::{Distribution, Normal};
+
+    /// A closed axis-aligned box's six faces, outward normals (design surfaces).
+    fn box_faces(id: &str, lo: [f64; 3], hi: [f64; 3], skip_bottom_top: bool) -> Vec<Surface> {
+        let [x0, y0, z0] = lo;
+        let [x1, y1, z1] = hi;
+        let (dx, dy, dz) = (
+            Vector3::new(x1 - x0, 0.0, 0.0),
+            Vector3::new(0.0, y1 - y0, 0.0),
+            Vector3::new(0.0, 0.0, z1 - z0),
+        );
+        let mut v = vec![
+            rect(id, Point3::new(x0, y0, z0), dy, dz, -Vector3::x()),
+            rect(id, Point3::new(x1, y0, z0), dy, dz, Vector3::x()),
+            rect(id, Point3::new(x0, y0, z0), dx, dz, -Vector3::y()),
+            rect(id, Point3::new(x0, y1, z0), dx, dz, Vector3::y()),
+        ];
+        if !skip_bottom_top {
+            v.push(rect(id, Point3::new(x0, y0, z0), dx, dy, -Vector3::z()));
+            v.push(rect(id, Point3::new(x0, y0, z1), dx, dy, Vector3::z()));
+        }
+        v
+    }
+
+    /// The design: a 5.5 x 7 x 3 m room (inner faces, 0.2 m walls with outer faces), its floor
+    /// and two columns placed off-centre so that no rotation maps the room onto itself.
+    fn design() -> Vec<Surface> {
+        let mut s = vec![
+            rect(
+                "floor",
+                Point3::new(0.0, 0.0, 0.0),
+                Vector3::new(5.5, 0.0, 0.0),
+                Vector3::new(0.0, 7.0, 0.0),
+                Vector3::z(),
+            ),
+            rect(
+                "w_w",
+                Point3::new(0.0, 0.0, 0.0),
+                Vector3::new(0.0, 7.0, 0.0),
+                Vector3::new(0.0, 0.0, 3.0),
+                Vector3::x(),
+            ),
+            rect(
+                "w_e",
+                Point3::new(5.5, 0.0, 0.0),
+                Vector3::new(0.0, 7.0, 0.0),
+                Vector3::new(0.0, 0.0, 3.0),
+                -Vector3::x(),
+            ),
+            rect(
+                "w_s",
+                Point3::new(0.0, 0.0, 0.0),
+                Vector3::new(5.5, 0.0, 0.0),
+                Vector3::new(0.0, 0.0, 3.0),
+                Vector3::y(),
+            ),
+            rect(
+                "w_n",
+                Point3::new(0.0, 7.0, 0.0),
+                Vector3::new(5.5, 0.0, 0.0),
+                Vector3::new(0.0, 0.0, 3.0),
+                -Vector3::y(),
+            ),
+        ];
+        s.extend(box_faces("outer", [-0.2, -0.2, 0.0], [5.7, 7.2, 3.0], true));
+        s.extend(box_faces("c1", [1.2, 2.0, 0.0], [1.5, 2.3, 3.0], true));
+        s.extend(box_faces("c2", [3.9, 5.0, 0.0], [4.2, 5.3, 3.0], true));
+        s
+    }
+
+    /// A scan of the as-built in design coordinates: the visible inner faces, floor, columns and
+    /// the south outer face, 3 mm noise, 1 % outliers, a clutter box, and the east wall BUILT
+    /// 0.25 m off (the alignment must ignore it).
+    fn as_built_scan(n: usize, seed: u64) -> Vec<Point3<f64>> {
+        let mut surfaces = design();
+        surfaces.retain(|s| !(s.id == "outer" && s.frame.normal.y > -0.5));
+        for s in surfaces.iter_mut().filter(|s| s.id == "w_e") {
+            s.frame.origin.x += 0.25;
+        }
+        surfaces.extend(box_faces(
+            "clutter",
+            [2.5, 0.5, 0.0],
+            [3.3, 1.1, 0.7],
+            false,
+        ));
+        let total: f64 = surfaces.iter().map(|s| s.area).sum();
+        let mut rng = SmallRng::seed_from_u64(seed);
+        let noise = Normal::new(0.0, 0.003).unwrap();
+        let mut pts = Vec::with_capacity(n);
+        for s in &surfaces {
+            let m = (s.area / total * n as f64 * 0.99) as usize;
+            let [[u0, u1], [v0, v1]] = s.extent;
+            for _ in 0..m {
+                let q =
+                    crate::geom::Point2::new(rng.random_range(u0..u1), rng.random_range(v0..v1));
+                let p = s.frame.to_3d(&q) + s.frame.normal.into_inner() * noise.sample(&mut rng);
+                pts.push(p);
+            }
+        }
+        for _ in 0..n / 100 {
+            pts.push(Point3::new(
+                rng.random_range(-1.0..7.0),
+                rng.random_range(-1.0..8.0),
+                rng.random_range(0.0..3.5),
+            ));
+        }
+        pts
+    }
+
+    /// `world = g · design`; returns the scan cloud (local frame) for the pose `g`.
+    fn scan_at(g: &Isometry3<f64>, n: usize, seed: u64) -> PointCloud {
+        let world: Vec<Point3<f64>> = as_built_scan(n, seed).iter().map(|p| g * p).collect();
+        let origin = world[0].coords;
+        let frame = crate::cloud::LocalFrame { origin };
+        PointCloud {
+            frame,
+            positions: world.iter().map(|p| frame.to_local(p)).collect(),
+            normals: Vec::new(),
+        }
+    }
+
+    /// (rotation error °, worst displacement over the building's corners, m).
+    fn errors(r: &Registration, g: &Isometry3<f64>) -> (f64, f64) {
+        let truth = g.inverse();
+        let rot = (r.transform.rotation * truth.rotation.inverse())
+            .angle()
+            .to_degrees();
+        let mut worst: f64 = 0.0;
+        for &x in &[-0.2, 5.7] {
+            for &y in &[-0.2, 7.2] {
+                for &z in &[0.0, 3.0] {
+                    let w = g * Point3::new(x, y, z);
+                    worst = worst.max((r.transform * w - truth * w).norm());
+                }
+            }
+        }
+        (rot, worst)
+    }
+
+    fn pose(yaw_deg: f64, tilt_x_deg: f64, tilt_y_deg: f64, t: Vector3<f64>) -> Isometry3<f64> {
+        let q = UnitQuaternion::from_euler_angles(
+            tilt_x_deg.to_radians(),
+            tilt_y_deg.to_radians(),
+            yaw_deg.to_radians(),
+        );
+        Isometry3::from_parts(Translation3::from(t), q)
+    }
+
+    fn check(g: Isometry3<f64>, seed: u64) -> (f64, f64, Registration) {
+        let target = sample_surfaces(&design(), 0.03);
+        let scan = scan_at(&g, 30_000, seed);
+        let r = register(&scan, &target, &RegisterOptions::default()).unwrap();
+        let (e_rot, e_t) = errors(&r, &g);
+        eprintln!(
+            "pose {g:?}: rot {e_rot:.4}° trans {:.2} mm rmse {:.2} mm fitness {:.3} it {} cand {}",
+            e_t * 1e3,
+            r.rmse_m * 1e3,
+            r.fitness,
+            r.iterations,
+            r.candidates_tried
+        );
+        (e_rot, e_t, r)
+    }
+
+    #[test]
+    fn recovers_georeferenced_pose_despite_wall_built_elsewhere() {
+        let g = pose(137.0, 1.2, -0.8, Vector3::new(5.0e5, 5.0e6, 212.0));
+        let (e_rot, e_t, r) = check(g, 11);
+        assert!(e_rot <= 0.05, "rotation error {e_rot}°");
+        assert!(e_t <= 0.005, "translation error {e_t} m");
+        assert!(r.rmse_m < 0.006 && r.fitness > 0.7, "{r:?}");
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let target = sample_surfaces(&design(), 0.1);
+        let empty = PointCloud::default();
+        assert!(register(&empty, &target, &RegisterOptions::default()).is_err());
+        let few = PointCloud {
+            positions: vec![Point3::origin(); 9],
+            ..Default::default()
+        };
+        assert!(register(&few, &target, &RegisterOptions::default()).is_err());
+        let nan = PointCloud {
+            positions: vec![Point3::new(f64::NAN, 0.0, 0.0); 20],
+            ..Default::default()
+        };
+        assert!(register(&nan, &target, &RegisterOptions::default()).is_err());
+        let fine = scan_at(&Isometry3::identity(), 2000, 1);
+        assert!(register(&fine, &Target::default(), &RegisterOptions::default()).is_err());
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 4, ..ProptestConfig::default() })]
+        #[test]
+        fn recovers_random_poses(yaw in 0.0f64..360.0, tx in -2.0f64..2.0, ty in -2.0f64..2.0,
+                                 x in -1e3f64..1e3, y in -1e3f64..1e3, z in -50.0f64..50.0, seed in 0u64..1000) {
+            let g = pose(yaw, tx, ty, Vector3::new(x, y, z));
+            let (e_rot, e_t, _) = check(g, seed);
+            prop_assert!(e_rot <= 0.05, "rotation error {}°", e_rot);
+            prop_assert!(e_t <= 0.005, "translation error {} m", e_t);
+        }
+    }
+}

@@ -1,0 +1,236 @@
+//! Robust point-to-plane ICP with a shrinking Tukey scale.
+//!
+//! Each iteration pairs every source point with its nearest target sample, keeps pairs whose
+//! normals agree, weights the point-to-plane residual with Tukey's biweight and solves the 6x6
+//! Gauss-Newton system of the small-angle linearisation. The Tukey scale starts wide (so a poor
+//! start still finds its surfaces) and shrinks towards a few times the residual noise (MAD), so
+//! that surfaces built elsewhere (a wall 25 cm off) end up with zero weight.
+
+use super::target::Target;
+use crate::clean::Knn;
+use crate::geom::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix6, Vector6};
+use rayon::prelude::*;
+
+/// Parameters of one ICP run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IcpParams {
+    /// Iteration cap.
+    pub max_iterations: usize,
+    /// Initial Tukey scale, metres.
+    pub scale_start: f64,
+    /// Smallest Tukey scale, metres (the MAD-based scale never goes below it).
+    pub scale_floor: f64,
+    /// Factor applied to the scale each iteration until it reaches its floor.
+    pub scale_decay: f64,
+    /// Tukey scale in units of the MAD-estimated residual sigma.
+    pub scale_sigmas: f64,
+    /// Pairs whose normals differ by more than this (|cos|, degrees) are rejected.
+    pub max_normal_angle_deg: f64,
+    /// Slack added to the scale for the nearest-sample search (target sample spacing, metres).
+    pub search_slack: f64,
+    /// Convergence: rotation update below this, radians ...
+    pub min_rotation: f64,
+    /// ... and translation update below this, metres.
+    pub min_translation: f64,
+}
+
+impl Default for IcpParams {
+    fn default() -> Self {
+        IcpParams {
+            max_iterations: 60,
+            scale_start: 0.3,
+            scale_floor: 0.01,
+            scale_decay: 0.7,
+            scale_sigmas: 4.0,
+            max_normal_angle_deg: 30.0,
+            search_slack: 0.03,
+            min_rotation: 1e-6,
+            min_translation: 1e-5,
+        }
+    }
+}
+
+/// Result of one ICP run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IcpResult {
+    /// Source → target transform.
+    pub transform: Isometry3<f64>,
+    /// Iterations run.
+    pub iterations: usize,
+    /// Final Tukey scale, metres.
+    pub scale: f64,
+    /// True when the update fell below the convergence thresholds at the final scale.
+    pub converged: bool,
+}
+
+/// One source point's pairing: Jacobian row, residual, robust weight.
+type Term = ([f64; 6], f64, f64);
+
+/// Pairs `x` (already transformed) with the nearest target sample within `radius` whose normal
+/// agrees with `n` (transformed source normal) within `cos_min`; returns (residual, target idx).
+pub fn correspond(
+    tree: &Knn,
+    target: &Target,
+    x: &Point3<f64>,
+    n: &Vector3<f64>,
+    radius: f64,
+    cos_min: f64,
+) -> Option<(f64, usize)> {
+    let (j, _) = tree.nearest_within(x, radius)?;
+    let (q, nq) = (target.points.get(j)?, target.normals.get(j)?);
+    if nq.dot(n).abs() < cos_min {
+        return None;
+    }
+    Some(((x - q).dot(nq), j))
+}
+
+/// Median of absolute values (0 for an empty slice).
+pub fn median_abs(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.iter_mut().for_each(|x| *x = x.abs());
+    let m = v.len() / 2;
+    v.select_nth_unstable_by(m, |a, b| a.total_cmp(b));
+    v[m]
+}
+
+fn tukey(r: f64, c: f64) -> f64 {
+    let u = r / c;
+    if u.abs() >= 1.0 {
+        0.0
+    } else {
+        (1.0 - u * u).powi(2)
+    }
+}
+
+/// Runs robust point-to-plane ICP of `src` (with unit normals) onto `target` from `init`.
+pub fn icp(
+    src: &[Point3<f64>],
+    src_normals: &[Vector3<f64>],
+    target: &Target,
+    tree: &Knn,
+    init: Isometry3<f64>,
+    p: &IcpParams,
+) -> IcpResult {
+    let cos_min = p.max_normal_angle_deg.to_radians().cos();
+    let mut t = init;
+    let mut scale = p.scale_start.max(p.scale_floor);
+    let mut converged = false;
+    let mut it = 0;
+    while it < p.max_iterations {
+        it += 1;
+        let xs: Vec<(Point3<f64>, Vector3<f64>)> = src
+            .iter()
+            .zip(src_normals)
+            .map(|(s, n)| (t * s, t.rotation * n))
+            .collect();
+        // The linearisation is about the centroid so that design coordinates far from the
+        // origin do not make the rotation columns of the system huge.
+        let c = xs.iter().fold(Vector3::zeros(), |a, x| a + x.0.coords) / xs.len().max(1) as f64;
+        let pairs: Vec<Option<(Point3<f64>, Vector3<f64>, f64)>> = xs
+            .par_iter()
+            .map(|(x, n)| {
+                let (r, j) = correspond(tree, target, x, n, scale + p.search_slack, cos_min)?;
+                Some((*x, target.normals.get(j)?.into_inner(), r))
+            })
+            .collect();
+        let terms: Vec<Term> = pairs
+            .iter()
+            .flatten()
+            .filter_map(|(x, nq, r)| {
+                let w = tukey(*r, scale);
+                if w <= 0.0 {
+                    return None;
+                }
+                let a = (x.coords - c).cross(nq);
+                Some(([a.x, a.y, a.z, nq.x, nq.y, nq.z], *r, w))
+            })
+            .collect();
+        if terms.len() < 6 {
+            break;
+        }
+        let mut h = Matrix6::<f64>::zeros();
+        let mut g = Vector6::<f64>::zeros();
+        for (j, r, w) in &terms {
+            let jv = Vector6::from_column_slice(j);
+            h += jv * jv.transpose() * *w;
+            g += jv * (*w * *r);
+        }
+        // A whisper of damping keeps a degenerate scene (one plane) from exploding.
+        let damp = 1e-9 * h.trace().max(1e-12);
+        for i in 0..6 {
+            h[(i, i)] += damp;
+        }
+        let Some(delta) = h.cholesky().map(|ch| ch.solve(&(-g))) else {
+            break;
+        };
+        let w = Vector3::new(delta[0], delta[1], delta[2]);
+        let tau = Vector3::new(delta[3], delta[4], delta[5]);
+        let rot = UnitQuaternion::from_scaled_axis(w);
+        let step = Translation3::from(c + tau) * rot * Translation3::from(-c);
+        t = step * t;
+        t.rotation.renormalize();
+        // Next scale: shrink, but not below a few sigmas of the current residual noise.
+        let mut res: Vec<f64> = terms.iter().map(|x| x.1).collect();
+        let sigma = 1.4826 * median_abs(&mut res);
+        let floor = (p.scale_sigmas * sigma).max(p.scale_floor);
+        let at_floor = scale <= floor * 1.000_001;
+        if at_floor && w.norm() < p.min_rotation && tau.norm() < p.min_translation {
+            converged = true;
+            break;
+        }
+        scale = (scale * p.scale_decay).max(floor).min(scale);
+    }
+    IcpResult {
+        transform: t,
+        iterations: it,
+        scale,
+        converged,
+    }
+}
+
+/// Inlier figures of `t` over `src`: (fraction of points with a pair within `dist` and normals
+/// within `angle_deg`, rmse of those pairs' point-to-plane residuals).
+pub fn inlier_stats(
+    src: &[Point3<f64>],
+    src_normals: &[Vector3<f64>],
+    target: &Target,
+    tree: &Knn,
+    t: &Isometry3<f64>,
+    dist: f64,
+    slack: f64,
+    angle_deg: f64,
+) -> (f64, f64) {
+    if src.is_empty() {
+        return (0.0, f64::INFINITY);
+    }
+    let cos_min = angle_deg.to_radians().cos();
+    let res: Vec<Option<f64>> = src
+        .par_iter()
+        .zip(src_normals.par_iter())
+        .map(|(s, n)| {
+            let (r, _) = correspond(
+                tree,
+                target,
+                &(t * s),
+                &(t.rotation * n),
+                dist + slack,
+                cos_min,
+            )?;
+            (r.abs() <= dist).then_some(r)
+        })
+        .collect();
+    let (mut k, mut ss) = (0usize, 0.0);
+    for r in res.iter().flatten() {
+        k += 1;
+        ss += r * r;
+    }
+    let rmse = if k > 0 {
+        (ss / k as f64).sqrt()
+    } else {
+        f64::INFINITY
+    };
+    (k as f64 / src.len() as f64, rmse)
+}
