@@ -99,4 +99,31 @@ mod tests {
         assert_eq!(c.normals.len(), c.len());
         assert!(c.normals.iter().all(|n| n.z.abs() > 0.999));
     }
+
+    #[test]
+    fn clean_is_identical_for_any_thread_count() {
+        let mut g = VoxelGrid::new(0.02);
+        let mut chunk = PointChunk::default();
+        for i in 0..20_000 {
+            let t = i as f64;
+            chunk.positions.push(Point3::new(
+                (t * 0.013).sin() * 2.0,
+                (t * 0.007).cos() * 3.0,
+                (t * 0.0003).sin(),
+            ));
+        }
+        g.add_chunk(&chunk);
+        let cloud = g.finish();
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| clean(cloud.clone(), &CleanOptions::default()))
+        };
+        let ((a, sa), (b, sb)) = (run(1), run(3));
+        assert_eq!(sa, sb);
+        assert_eq!(a.positions, b.positions);
+        assert_eq!(a.normals, b.normals);
+    }
 }

@@ -67,6 +67,20 @@ pub struct IcpResult {
 /// One source point's pairing: Jacobian row, residual, robust weight.
 type Term = ([f64; 6], f64, f64);
 
+/// A paired source point: transformed position, target normal, point-to-plane residual.
+type Pair = (Point3<f64>, Vector3<f64>, f64);
+
+/// What counts as an inlier pair when scoring an alignment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gate {
+    /// Largest |point-to-plane residual|, metres.
+    pub dist: f64,
+    /// Extra search radius for the nearest sample (target spacing), metres.
+    pub slack: f64,
+    /// Largest normal angle (|cos|), degrees.
+    pub angle_deg: f64,
+}
+
 /// Pairs `x` (already transformed) with the nearest target sample within `radius` whose normal
 /// agrees with `n` (transformed source normal) within `cos_min`; returns (residual, target idx).
 pub fn correspond(
@@ -129,7 +143,7 @@ pub fn icp(
         // The linearisation is about the centroid so that design coordinates far from the
         // origin do not make the rotation columns of the system huge.
         let c = xs.iter().fold(Vector3::zeros(), |a, x| a + x.0.coords) / xs.len().max(1) as f64;
-        let pairs: Vec<Option<(Point3<f64>, Vector3<f64>, f64)>> = xs
+        let pairs: Vec<Option<Pair>> = xs
             .par_iter()
             .map(|(x, n)| {
                 let (r, j) = correspond(tree, target, x, n, scale + p.search_slack, cos_min)?;
@@ -191,22 +205,21 @@ pub fn icp(
     }
 }
 
-/// Inlier figures of `t` over `src`: (fraction of points with a pair within `dist` and normals
-/// within `angle_deg`, rmse of those pairs' point-to-plane residuals).
+/// Inlier figures of `t` over `src`: (fraction of points with a pair passing `gate`, rmse of
+/// those pairs' point-to-plane residuals).
 pub fn inlier_stats(
     src: &[Point3<f64>],
     src_normals: &[Vector3<f64>],
     target: &Target,
     tree: &Knn,
     t: &Isometry3<f64>,
-    dist: f64,
-    slack: f64,
-    angle_deg: f64,
+    gate: &Gate,
 ) -> (f64, f64) {
     if src.is_empty() {
         return (0.0, f64::INFINITY);
     }
-    let cos_min = angle_deg.to_radians().cos();
+    let (dist, slack) = (gate.dist, gate.slack);
+    let cos_min = gate.angle_deg.to_radians().cos();
     let res: Vec<Option<f64>> = src
         .par_iter()
         .zip(src_normals.par_iter())

@@ -16,7 +16,7 @@ use crate::clean::{normals::estimate_normals, Knn};
 use crate::cloud::PointCloud;
 use crate::geom::{iso_to_rows, Isometry3, Point3, Translation3, Vector3};
 use crate::{Error, Result};
-use icp::{icp, inlier_stats, IcpParams};
+use icp::{icp, inlier_stats, Gate, IcpParams};
 use serde::{Serialize, Serializer};
 use std::path::PathBuf;
 
@@ -146,9 +146,11 @@ pub fn register(
         target,
         &tree,
         &fine.transform,
-        dist,
-        opts.fine.search_slack,
-        opts.fine.max_normal_angle_deg,
+        &Gate {
+            dist,
+            slack: opts.fine.search_slack,
+            angle_deg: opts.fine.max_normal_angle_deg,
+        },
     );
     if fitness == 0.0 {
         return Err(bad(
@@ -189,6 +191,11 @@ fn coarse_search(
         search_slack: 0.05,
         ..IcpParams::default()
     };
+    let gate = Gate {
+        dist: opts.score_distance,
+        slack: 0.03,
+        angle_deg: opts.score_angle_deg,
+    };
     let mut best: Option<(f64, f64, Isometry3<f64>)> = None;
     let mut tried = 0;
     for theta in coarse::yaw_candidates(&lev_n, target) {
@@ -225,16 +232,7 @@ fn coarse_search(
             for &y in &dy {
                 let init = Isometry3::from_parts(Translation3::new(x, y, dz[0]), rot);
                 let r = icp(cp, cn, target, tree, init, &wide);
-                let (fit, rmse) = inlier_stats(
-                    cp,
-                    cn,
-                    target,
-                    tree,
-                    &r.transform,
-                    opts.score_distance,
-                    0.03,
-                    opts.score_angle_deg,
-                );
+                let (fit, rmse) = inlier_stats(cp, cn, target, tree, &r.transform, &gate);
                 tried += 1;
                 let better = match &best {
                     None => true,
@@ -449,6 +447,27 @@ mod tests {
         assert!(register(&nan, &target, &RegisterOptions::default()).is_err());
         let fine = scan_at(&Isometry3::identity(), 2000, 1);
         assert!(register(&fine, &Target::default(), &RegisterOptions::default()).is_err());
+    }
+
+    #[test]
+    fn result_is_identical_for_any_thread_count() {
+        let g = pose(33.0, 0.5, 0.3, Vector3::new(12.0, -40.0, 3.0));
+        let target = sample_surfaces(&design(), 0.05);
+        let scan = scan_at(&g, 8000, 5);
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| register(&scan, &target, &RegisterOptions::default()).unwrap())
+        };
+        let (a, b) = (run(1), run(3));
+        assert_eq!(a.transform, b.transform);
+        assert_eq!(a.rmse_m.to_bits(), b.rmse_m.to_bits());
+        assert_eq!(a.fitness.to_bits(), b.fitness.to_bits());
+        let json = serde_json::to_value(a).unwrap();
+        assert_eq!(json["transform"].as_array().map(|r| r.len()), Some(4));
+        assert!(json["rmse_m"].as_f64().unwrap() > 0.0);
     }
 
     proptest! {
