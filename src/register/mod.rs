@@ -327,14 +327,60 @@ mod tests {
         s
     }
 
+    /// How the as-built differs from the design.
+    struct Variant {
+        /// The east wall's inner face is built this far east.
+        east_off: f64,
+        /// The north wall (inner and outer face) is built this far north: a longer building.
+        north_longer: f64,
+        /// A ground ring around the building at this height (not part of the design).
+        ground_z: Option<f64>,
+    }
+
     /// A scan of the as-built in design coordinates: the visible inner faces, floor, columns and
-    /// the south outer face, 3 mm noise, 1 % outliers, a clutter box, and the east wall BUILT
+    /// the west, south and north outer faces, 3 mm noise, 1 % outliers, a clutter box, and the east wall BUILT
     /// 0.25 m off (the alignment must ignore it).
     fn as_built_scan(n: usize, seed: u64) -> Vec<Point3<f64>> {
+        as_built_variant(
+            n,
+            seed,
+            &Variant {
+                east_off: 0.25,
+                north_longer: 0.0,
+                ground_z: None,
+            },
+        )
+    }
+
+    fn as_built_variant(n: usize, seed: u64, var: &Variant) -> Vec<Point3<f64>> {
         let mut surfaces = design();
-        surfaces.retain(|s| !(s.id == "outer" && s.frame.normal.y > -0.5));
-        for s in surfaces.iter_mut().filter(|s| s.id == "w_e") {
-            s.frame.origin.x += 0.25;
+        surfaces.retain(|s| {
+            !(s.id == "outer" && s.frame.normal.y.abs() < 0.5 && s.frame.normal.x > -0.5)
+        });
+        for s in surfaces.iter_mut() {
+            if s.id == "w_e" {
+                s.frame.origin.x += var.east_off;
+            }
+            if s.id == "w_n" || (s.id == "outer" && s.frame.normal.y > 0.5) {
+                s.frame.origin.y += var.north_longer;
+            }
+        }
+        if let Some(z) = var.ground_z {
+            let mut g = rect(
+                "ground",
+                Point3::new(-3.0, -3.0, z),
+                Vector3::new(11.5, 0.0, 0.0),
+                Vector3::new(0.0, 13.2, 0.0),
+                Vector3::z(),
+            );
+            let hole = [[-0.2, -0.2], [-0.2, 7.2], [5.7, 7.2], [5.7, -0.2]];
+            g.rings.push(
+                hole.iter()
+                    .map(|&[x, y]| g.frame.to_2d(&Point3::new(x, y, z)))
+                    .collect(),
+            );
+            g.area -= 5.9 * 7.4;
+            surfaces.push(g);
         }
         surfaces.extend(box_faces(
             "clutter",
@@ -368,7 +414,11 @@ mod tests {
 
     /// `world = g · design`; returns the scan cloud (local frame) for the pose `g`.
     fn scan_at(g: &Isometry3<f64>, n: usize, seed: u64) -> PointCloud {
-        let world: Vec<Point3<f64>> = as_built_scan(n, seed).iter().map(|p| g * p).collect();
+        cloud_of(g, &as_built_scan(n, seed))
+    }
+
+    fn cloud_of(g: &Isometry3<f64>, pts: &[Point3<f64>]) -> PointCloud {
+        let world: Vec<Point3<f64>> = pts.iter().map(|p| g * p).collect();
         let origin = world[0].coords;
         let frame = crate::cloud::LocalFrame { origin };
         PointCloud {
@@ -428,6 +478,23 @@ mod tests {
         assert!(e_rot <= 0.05, "rotation error {e_rot}°");
         assert!(e_t <= 0.005, "translation error {e_t} m");
         assert!(r.rmse_m < 0.006 && r.fitness > 0.7, "{r:?}");
+    }
+
+    #[test]
+    fn longer_building_and_ground_ring_do_not_drag_the_alignment() {
+        let g = pose(251.0, -1.5, 1.9, Vector3::new(4.3e5, 5.2e6, -31.0));
+        let target = sample_surfaces(&design(), 0.03);
+        let var = Variant {
+            east_off: 0.0,
+            north_longer: 0.35,
+            ground_z: Some(-0.12),
+        };
+        let scan = cloud_of(&g, &as_built_variant(40_000, 77, &var));
+        let r = register(&scan, &target, &RegisterOptions::default()).unwrap();
+        let (e_rot, e_t) = errors(&r, &g);
+        eprintln!("longer+ground: rot {e_rot:.4}° trans {:.2} mm rmse {:.2} mm fitness {:.3} it {} cand {}", e_t * 1e3, r.rmse_m * 1e3, r.fitness, r.iterations, r.candidates_tried);
+        assert!(e_rot <= 0.05, "rotation error {e_rot}°");
+        assert!(e_t <= 0.005, "translation error {e_t} m");
     }
 
     #[test]
