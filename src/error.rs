@@ -52,34 +52,21 @@ pub enum Error {
 impl Error {
     /// A malformed-input error at a position in a file.
     pub fn input(path: &Path, at: impl Into<Option<String>>, what: impl Into<String>) -> Self {
-        Error::Input {
-            path: path.to_path_buf(),
-            at: at.into(),
-            what: what.into(),
-        }
+        Error::Input { path: path.to_path_buf(), at: at.into(), what: what.into() }
     }
 
     /// An I/O error on a file.
     pub fn io(path: &Path, source: std::io::Error) -> Self {
-        Error::Io {
-            path: path.to_path_buf(),
-            source,
-        }
+        Error::Io { path: path.to_path_buf(), source }
     }
 
     /// An unsupported-format error.
     pub fn format(path: &Path, what: impl Into<String>) -> Self {
-        Error::Format {
-            path: path.to_path_buf(),
-            what: what.into(),
-        }
+        Error::Format { path: path.to_path_buf(), what: what.into() }
     }
 
     /// Data that parsed but cannot be used.
     pub fn unusable(path: &Path, what: impl Into<String>) -> Self {
-        Error::Unusable {
-            path: path.to_path_buf(),
-            what: what.into(),
-        }
+        Error::Unusable { path: path.to_path_buf(), what: what.into() }
     }
 }

@@ -1,10 +1,7 @@
 //! Geometry types shared by every stage. One precision policy: f64 everywhere for coordinates;
 //! only origin-shifted data may be narrowed to f32 (k-d trees).
 
-pub use nalgebra::{
-    Isometry3, Matrix3, Matrix4, Point2, Point3, Rotation3, Translation3, UnitQuaternion,
-    UnitVector3, Vector2, Vector3,
-};
+pub use nalgebra::{Isometry3, Matrix3, Matrix4, Point2, Point3, Rotation3, Translation3, UnitQuaternion, UnitVector3, Vector2, Vector3};
 
 /// The vertical direction of the design frame (designs are Z-up, like IFC and the contract).
 pub fn up() -> UnitVector3<f64> {
@@ -23,10 +20,7 @@ pub struct Plane {
 impl Plane {
     /// The plane through `p` with normal `n`.
     pub fn from_point_normal(p: &Point3<f64>, n: UnitVector3<f64>) -> Self {
-        Plane {
-            normal: n,
-            offset: n.dot(&p.coords),
-        }
+        Plane { normal: n, offset: n.dot(&p.coords) }
     }
 
     /// Signed distance of `p` from the plane (positive on the normal's side).
@@ -59,10 +53,7 @@ pub struct Aabb {
 impl Aabb {
     /// The empty box (extending it with a point gives that point).
     pub fn empty() -> Self {
-        Aabb {
-            min: Point3::from([f64::INFINITY; 3]),
-            max: Point3::from([f64::NEG_INFINITY; 3]),
-        }
+        Aabb { min: Point3::from([f64::INFINITY; 3]), max: Point3::from([f64::NEG_INFINITY; 3]) }
     }
 
     /// True when no point was added.
@@ -87,19 +78,13 @@ impl Aabb {
 
     /// Smallest box containing both.
     pub fn union(&self, o: &Aabb) -> Aabb {
-        Aabb {
-            min: self.min.inf(&o.min),
-            max: self.max.sup(&o.max),
-        }
+        Aabb { min: self.min.inf(&o.min), max: self.max.sup(&o.max) }
     }
 
     /// The box grown by `d` on every side.
     pub fn inflated(&self, d: f64) -> Aabb {
         let v = Vector3::repeat(d);
-        Aabb {
-            min: self.min - v,
-            max: self.max + v,
-        }
+        Aabb { min: self.min - v, max: self.max + v }
     }
 
     /// True when the boxes overlap (touching counts).
@@ -180,12 +165,7 @@ impl PlaneFrame {
     /// A frame with the contract's measuring axes (see [`surface_axes`]).
     pub fn with_surface_axes(origin: Point3<f64>, normal: UnitVector3<f64>) -> Self {
         let [u, v] = surface_axes(&normal);
-        PlaneFrame {
-            origin,
-            u,
-            v,
-            normal,
-        }
+        PlaneFrame { origin, u, v, normal }
     }
 
     /// (u, v) coordinates of `p` projected onto the plane.

@@ -30,10 +30,7 @@ impl Mesh {
 
     /// Positions of one face's corners.
     pub fn face_points(&self, f: &Face) -> Vec<Point3<f64>> {
-        f.vertices
-            .iter()
-            .map(|&i| self.positions[i as usize])
-            .collect()
+        f.vertices.iter().map(|&i| self.positions[i as usize]).collect()
     }
 
     /// Newell normal of a face (length = twice the area).
@@ -72,10 +69,7 @@ impl Mesh {
     /// The faces of one group, as a mesh of its own (vertices compacted, one group).
     pub fn group_mesh(&self, group: u32) -> Mesh {
         let mut map = vec![u32::MAX; self.positions.len()];
-        let mut out = Mesh {
-            groups: vec![self.groups.get(group as usize).cloned().unwrap_or_default()],
-            ..Mesh::default()
-        };
+        let mut out = Mesh { groups: vec![self.groups.get(group as usize).cloned().unwrap_or_default()], ..Mesh::default() };
         for f in self.faces.iter().filter(|f| f.group == group) {
             let vertices = f
                 .vertices
@@ -97,17 +91,10 @@ impl Mesh {
     /// Splits the faces of a polygon into triangles (ear clipping in the face plane; fans for
     /// convex faces), keeping the group. Degenerate faces are kept as degenerate triangles.
     pub fn triangulated(&self) -> Mesh {
-        let mut out = Mesh {
-            positions: self.positions.clone(),
-            faces: Vec::with_capacity(self.faces.len()),
-            groups: self.groups.clone(),
-        };
+        let mut out = Mesh { positions: self.positions.clone(), faces: Vec::with_capacity(self.faces.len()), groups: self.groups.clone() };
         for f in &self.faces {
             for t in triangulate_face(self, f) {
-                out.faces.push(Face {
-                    vertices: t.to_vec(),
-                    group: f.group,
-                });
+                out.faces.push(Face { vertices: t.to_vec(), group: f.group });
             }
         }
         out
@@ -126,26 +113,12 @@ pub fn triangulate_face(mesh: &Mesh, f: &Face) -> Vec<[u32; 3]> {
     let pts = mesh.face_points(f);
     let normal = newell_normal(&pts);
     let Some(nu) = normal.try_normalize(1e-300) else {
-        return (1..n - 1)
-            .map(|i| [f.vertices[0], f.vertices[i], f.vertices[i + 1]])
-            .collect();
+        return (1..n - 1).map(|i| [f.vertices[0], f.vertices[i], f.vertices[i + 1]]).collect();
     };
     let frame = crate::geom::PlaneFrame::with_surface_axes(pts[0], UnitVector3::new_unchecked(nu));
-    let mut p2: Vec<[f64; 2]> = pts
-        .iter()
-        .map(|p| {
-            let q = frame.to_2d(p);
-            [q.x, q.y]
-        })
-        .collect();
+    let mut p2: Vec<[f64; 2]> = pts.iter().map(|p| { let q = frame.to_2d(p); [q.x, q.y] }).collect();
     // Ear clipping wants counter-clockwise order in the 2D frame.
-    let signed: f64 = (0..n)
-        .map(|i| {
-            let a = p2[i];
-            let b = p2[(i + 1) % n];
-            a[0] * b[1] - b[0] * a[1]
-        })
-        .sum();
+    let signed: f64 = (0..n).map(|i| { let a = p2[i]; let b = p2[(i + 1) % n]; a[0] * b[1] - b[0] * a[1] }).sum();
     let mut idx: Vec<usize> = (0..n).collect();
     if signed < 0.0 {
         idx.reverse();
@@ -156,20 +129,14 @@ pub fn triangulate_face(mesh: &Mesh, f: &Face) -> Vec<[u32; 3]> {
     tris.into_iter()
         .map(|[a, b, c]| {
             let t = [f.vertices[idx[a]], f.vertices[idx[b]], f.vertices[idx[c]]];
-            if signed < 0.0 {
-                [t[0], t[2], t[1]]
-            } else {
-                t
-            }
+            if signed < 0.0 { [t[0], t[2], t[1]] } else { t }
         })
         .collect()
 }
 
 /// Ear clipping of a simple counter-clockwise 2D polygon; O(n^2), fine for design faces.
 pub fn ear_clip(p: &[[f64; 2]]) -> Vec<[usize; 3]> {
-    let cross = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| {
-        (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
-    };
+    let cross = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
     let mut rem: Vec<usize> = (0..p.len()).collect();
     let mut out = Vec::with_capacity(p.len().saturating_sub(2));
     let mut guard = 0usize;
@@ -186,12 +153,8 @@ pub fn ear_clip(p: &[[f64; 2]]) -> Vec<[usize; 3]> {
             let inside = rem.iter().any(|&j| {
                 j != ia && j != ib && j != ic && {
                     let q = p[j];
-                    cross(a, b, q) >= 0.0
-                        && cross(b, c, q) >= 0.0
-                        && cross(c, a, q) >= 0.0
-                        && q != a
-                        && q != b
-                        && q != c
+                    cross(a, b, q) >= 0.0 && cross(b, c, q) >= 0.0 && cross(c, a, q) >= 0.0
+                        && q != a && q != b && q != c
                 }
             });
             if inside {
@@ -224,10 +187,7 @@ mod tests {
         let pts = [[0., 0.], [2., 0.], [2., 1.], [1., 1.], [1., 2.], [0., 2.]];
         let mesh = Mesh {
             positions: pts.iter().map(|&[x, y]| Point3::new(x, y, 0.0)).collect(),
-            faces: vec![Face {
-                vertices: (0..6).collect(),
-                group: 0,
-            }],
+            faces: vec![Face { vertices: (0..6).collect(), group: 0 }],
             groups: vec!["a".into()],
         };
         let t = mesh.triangulated();

@@ -3,7 +3,7 @@
 pub mod surfaces;
 pub mod zones;
 
-use crate::geom::{Aabb, PlaneFrame, Point2, Point3};
+use crate::geom::{Aabb, Point2, Point3, PlaneFrame};
 use crate::mesh::Mesh;
 use serde::Serialize;
 
@@ -48,13 +48,7 @@ impl Design {
             .map(|g| mesh.group_mesh(g))
             .zip(mesh.groups.iter())
             .filter(|(m, _)| !m.faces.is_empty())
-            .map(|(m, name)| Element {
-                name: name.clone(),
-                mesh: m,
-                ifc_guid: None,
-                ifc_class: None,
-                storey: None,
-            })
+            .map(|(m, name)| Element { name: name.clone(), mesh: m, ifc_guid: None, ifc_class: None, storey: None })
             .collect();
         Design { elements }
     }
@@ -108,9 +102,6 @@ pub struct Surface {
 impl Surface {
     /// Design dimensions along the two axes (the contract's `design_dims_m`).
     pub fn dims(&self) -> [f64; 2] {
-        [
-            self.extent[0][1] - self.extent[0][0],
-            self.extent[1][1] - self.extent[1][0],
-        ]
+        [self.extent[0][1] - self.extent[0][0], self.extent[1][1] - self.extent[1][0]]
     }
 }
