@@ -434,3 +434,68 @@ pub fn contract_axes(axis: usize, sign: i8) -> [Vector3<f64>; 2] {
     let [u, v] = surface_axes(&n);
     [u.into_inner(), v.into_inner()]
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn components_are_four_connected() {
+        // Two cells touching only at a corner are separate; an L of three is one.
+        let comps = components(&[(0, 0), (1, 1), (5, 5), (5, 6), (6, 6)]);
+        assert_eq!(comps.len(), 3);
+        assert_eq!(comps[2], vec![(5, 5), (5, 6), (6, 6)]);
+    }
+
+    #[test]
+    fn greedy_rects_cover_a_frame_exactly() {
+        // A 4×4 frame around a 2×2 hole.
+        let cells: Vec<_> = (0..4)
+            .flat_map(|i| (0..4).map(move |j| (i, j)))
+            .filter(|&(i, j)| !(1..3).contains(&i) || !(1..3).contains(&j))
+            .collect();
+        let rects = greedy_rects(&cells);
+        let covered: usize = rects.iter().map(|r| (r.1 - r.0) * (r.3 - r.2)).sum();
+        assert_eq!(covered, 12);
+        assert_eq!(rects.len(), 4);
+    }
+
+    #[test]
+    fn rect_corners_wind_outward() {
+        for axis in 0..3 {
+            for sign in [-1i8, 1] {
+                let q = rect_corners(axis, sign, 1.0, [0.0, 2.0], [0.0, 3.0])
+                    .map(|p| crate::geom::Point3::from(p));
+                let n = crate::geom::newell_normal(&q);
+                assert!(
+                    (n.normalize() - axis_normal(axis, sign)).norm() < 1e-12,
+                    "{axis} {sign}"
+                );
+                assert!((n.norm() * 0.5 - 6.0).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn opening_cells_are_empty() {
+        let b = super::super::thesis_design();
+        let g = CellGrid::new(&b);
+        let inside_door = g.cell_of([1.75, 0.15, 1.0]).unwrap();
+        let l = g.label([
+            inside_door[0] as isize,
+            inside_door[1] as isize,
+            inside_door[2] as isize,
+        ]);
+        assert_eq!(l, 0);
+        let in_wall = g.cell_of([1.0, 0.15, 1.0]).unwrap();
+        let w1 = b.element_index("w1").unwrap() as u16 + 1;
+        assert_eq!(
+            g.label([
+                in_wall[0] as isize,
+                in_wall[1] as isize,
+                in_wall[2] as isize
+            ]),
+            w1
+        );
+    }
+}

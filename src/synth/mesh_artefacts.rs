@@ -253,10 +253,13 @@ fn add_slivers(
     }
 }
 
+/// A point's position along a line and its coordinate bits.
+type PointOnLine = (f64, [u64; 3]);
+
 /// Three consecutive points of a set that lie on one axis-parallel line.
 fn three_on_a_line(keys: &[[u64; 3]]) -> Option<[[u64; 3]; 3]> {
     for va in 0..3 {
-        let mut lines: BTreeMap<(u64, u64), Vec<(f64, [u64; 3])>> = BTreeMap::new();
+        let mut lines: BTreeMap<(u64, u64), Vec<PointOnLine>> = BTreeMap::new();
         let (o1, o2) = ((va + 1) % 3, (va + 2) % 3);
         for k in keys {
             lines

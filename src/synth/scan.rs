@@ -457,3 +457,60 @@ fn extra_occlusion(samples: &[Sample], fraction: f64, rng: &mut SmallRng) -> Vec
     }
     alive
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unit_box() -> Aabb {
+        Aabb {
+            min: Point3::new(0.0, 0.0, 0.0),
+            max: Point3::new(1.0, 1.0, 1.0),
+        }
+    }
+
+    #[test]
+    fn segments_are_blocked_by_solids_not_by_holes() {
+        let solid = [Blocker {
+            bbox: unit_box(),
+            holes: Vec::new(),
+        }];
+        let (a, b) = (Point3::new(-1.0, 0.5, 0.5), Point3::new(2.0, 0.5, 0.5));
+        assert!(blocked(&a, &b, &solid));
+        assert!(!blocked(&a, &Point3::new(-0.5, 3.0, 0.5), &solid));
+        // A hole through the whole box lets the ray pass; a blind hole does not.
+        let through = [Blocker {
+            bbox: unit_box(),
+            holes: vec![Aabb {
+                min: Point3::new(0.0, 0.4, 0.4),
+                max: Point3::new(1.0, 0.6, 0.6),
+            }],
+        }];
+        assert!(!blocked(&a, &b, &through));
+        let blind = [Blocker {
+            bbox: unit_box(),
+            holes: vec![Aabb {
+                min: Point3::new(0.0, 0.4, 0.4),
+                max: Point3::new(0.5, 0.6, 0.6),
+            }],
+        }];
+        assert!(blocked(&a, &b, &blind));
+    }
+
+    #[test]
+    fn default_stations_are_inside_rooms_and_outside_the_building() {
+        let b = super::super::thesis_design();
+        let st = default_stations(&b);
+        assert_eq!(st.len(), 8);
+        for (r, s) in b.rooms.iter().zip(&st) {
+            assert!(r.bounds.aabb().contains(s));
+        }
+        let out = b.outline.aabb();
+        assert!(st[2..]
+            .iter()
+            .all(|s| !out.contains(s) && (s.z - 1.6).abs() < 1e-12));
+        for (_, c) in clutter_boxes(&b) {
+            assert!(st.iter().all(|s| !c.contains(s)));
+        }
+    }
+}

@@ -447,7 +447,7 @@ fn built_surface(s: &SkinSurface, design_id: Option<String>) -> BuiltSurface {
         element: s.element.clone(),
         opening: s.opening.clone(),
         normal: s.normal(),
-        plane_offset: f64::from(s.sign) * s.plane,
+        plane_offset: f64::from(s.sign) * s.plane + 0.0,
         area: s.area,
         centroid: s.centroid,
         dims: s.dims,
@@ -492,7 +492,7 @@ impl Truth {
                     role,
                     opening: d.opening.clone(),
                     normal: d.normal(),
-                    plane_offset: f64::from(d.sign) * d.plane,
+                    plane_offset: f64::from(d.sign) * d.plane + 0.0,
                     area: d.area,
                     centroid: d.centroid,
                     axes: d.axes,
@@ -588,5 +588,45 @@ fn summarize(surfaces: &[TruthSurface]) -> TruthSummary {
         exterior_out_of_limits: kind("exterior"),
         interior_out_of_limits: kind("interior"),
         compliant: foul.is_empty(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn foul_counts_each_limit() {
+        assert_eq!(side_foul(4.90, 0.06), 0);
+        assert_eq!(side_foul(2.60, 0.15), 2);
+        assert_eq!(side_foul(10.0, 0.15), 1); // 15 cm but 1.5 %
+        assert_eq!(side_foul(2.0, 0.05), 1); // 5 cm but 2.5 %
+        assert_eq!(side_foul(4.90, -0.55), 2);
+    }
+
+    #[test]
+    fn zones_follow_the_front_point() {
+        let b = super::super::thesis_design();
+        assert_eq!(
+            zone_of(&b, [0.25, 1.0, 1.0], [1.0, 0.0, 0.0]).0.as_deref(),
+            Some("z_in_1")
+        );
+        assert_eq!(
+            zone_of(&b, [0.05, 1.0, 1.0], [-1.0, 0.0, 0.0]).1.as_deref(),
+            Some("exterior")
+        );
+        assert_eq!(zone_of(&b, [2.0, 3.32, 2.6], [0.0, 0.0, 1.0]).0, None);
+        assert_eq!(
+            zone_of(&b, [2.0, 6.0, 0.0], [0.0, 0.0, 1.0]).0.as_deref(),
+            Some("z_in_2")
+        );
+    }
+
+    #[test]
+    fn identical_buildings_correspond_one_to_one() {
+        let b = super::super::thesis_design();
+        let (_, s) = visible_skin(&b);
+        let c = correspond(&b, &s, &b, &s);
+        assert!(c.iter().enumerate().all(|(i, j)| *j == Some(i)));
     }
 }
