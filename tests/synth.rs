@@ -474,10 +474,14 @@ fn artefact_mesh_has_every_artefact_and_the_skin_area() {
     assert_eq!(mesh.groups.len(), 1);
     assert!(st.split_lines > 0 && st.duplicate_vertices > 0, "{st:?}");
     assert!(st.slivers_coplanar > 0 && st.slivers_crease > 0, "{st:?}");
-    assert!(st.duplicate_faces > 0 && st.duplicate_area > 0.0);
+    assert!(st.duplicate_faces > 0 && st.near_duplicate_faces > 0 && st.duplicate_area > 0.0);
     assert_eq!(
         mesh.faces.len(),
-        st.skin_triangles + st.slivers_coplanar + st.slivers_crease + st.duplicate_faces
+        st.skin_triangles
+            + st.slivers_coplanar
+            + st.slivers_crease
+            + st.duplicate_faces
+            + st.near_duplicate_faces
     );
     let area = mesh.area() - st.duplicate_area;
     assert!(
@@ -494,5 +498,77 @@ fn artefact_mesh_has_every_artefact_and_the_skin_area() {
     for f in &mesh.faces[..st.skin_triangles] {
         let p = mesh.face_points(f);
         assert!((0..3).all(|i| (p[i] - p[(i + 1) % 3]).norm() < 0.35 * 2f64.sqrt() + 1e-9));
+    }
+}
+
+/// Weld (1 mm), drop zero-area and repeated faces, then join triangles that share an edge and a
+/// normal: the count must be the truth's `mesh_regions`. A reference repair + segmentation
+/// written here only, so that the truth does not rely on plumb's own.
+fn reference_regions(mesh: &plumb::mesh::Mesh) -> usize {
+    use std::collections::{HashMap, HashSet};
+    let mut weld: HashMap<[i64; 3], u32> = HashMap::new();
+    let ids: Vec<u32> = mesh
+        .positions
+        .iter()
+        .map(|p| {
+            let k = [p.x, p.y, p.z].map(|c| (c * 1000.0).round() as i64);
+            let n = weld.len() as u32;
+            *weld.entry(k).or_insert(n)
+        })
+        .collect();
+    let mut seen = HashSet::new();
+    let mut tris = Vec::new();
+    for f in &mesh.faces {
+        let v: Vec<u32> = f.vertices.iter().map(|&i| ids[i as usize]).collect();
+        let n = mesh.face_normal_raw(f);
+        if n.norm() < 1e-9 || v[0] == v[1] || v[1] == v[2] || v[0] == v[2] {
+            continue;
+        }
+        let mut key = v.clone();
+        key.sort_unstable();
+        if seen.insert(key) {
+            tris.push((v, n.normalize()));
+        }
+    }
+    let mut parent: Vec<usize> = (0..tris.len()).collect();
+    fn root(p: &mut Vec<usize>, mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    let mut edges: HashMap<(u32, u32), Vec<usize>> = HashMap::new();
+    for (t, (v, _)) in tris.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (v[k], v[(k + 1) % 3]);
+            edges.entry((a.min(b), a.max(b))).or_default().push(t);
+        }
+    }
+    for list in edges.values() {
+        for &a in list {
+            for &b in list {
+                if tris[a].1.dot(&tris[b].1) > 0.999 {
+                    let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
+                    parent[ra] = rb;
+                }
+            }
+        }
+    }
+    (0..tris.len())
+        .filter(|&i| root(&mut parent, i) == i)
+        .count()
+}
+
+#[test]
+fn artefact_mesh_segments_into_mesh_regions() {
+    for k in [0u8, 3, 4] {
+        let case = thesis_case(k);
+        let (mesh, _) = artefact_mesh(&case.built, &Pose::identity(), 11);
+        assert_eq!(
+            reference_regions(&mesh),
+            case.truth.mesh_regions,
+            "case {k}"
+        );
     }
 }

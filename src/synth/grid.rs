@@ -465,7 +465,7 @@ mod tests {
         for axis in 0..3 {
             for sign in [-1i8, 1] {
                 let q = rect_corners(axis, sign, 1.0, [0.0, 2.0], [0.0, 3.0])
-                    .map(|p| crate::geom::Point3::from(p));
+                    .map(crate::geom::Point3::from);
                 let n = crate::geom::newell_normal(&q);
                 assert!(
                     (n.normalize() - axis_normal(axis, sign)).norm() < 1e-12,

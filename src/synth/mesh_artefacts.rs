@@ -30,7 +30,9 @@ pub struct ArtefactStats {
     pub slivers_crease: usize,
     /// Faces repeated with their vertices in rotated order.
     pub duplicate_faces: usize,
-    /// Area of the repeated faces, m².
+    /// Faces repeated on new vertices moved 0.05 mm within the face's plane.
+    pub near_duplicate_faces: usize,
+    /// Area of the repeated and near-repeated faces, m².
     pub duplicate_area: f64,
 }
 
@@ -282,16 +284,31 @@ fn add_duplicate_faces(mesh: &mut Mesh, stats: &mut ArtefactStats, seed: u64) {
     if n == 0 {
         return;
     }
-    for k in 0..6usize {
-        let i = (k * n / 6 + seed as usize % 7) % n;
-        let f = &mesh.faces[i];
-        let v = &f.vertices;
-        let dup = Face {
-            vertices: vec![v[1], v[2], v[0]],
-            group: 0,
+    for k in 0..8usize {
+        let i = (k * n / 8 + seed as usize % 7) % n;
+        let v = mesh.faces[i].vertices.clone();
+        let dup = if k % 2 == 0 {
+            stats.duplicate_faces += 1;
+            Face {
+                vertices: vec![v[1], v[2], v[0]],
+                group: 0,
+            }
+        } else {
+            // Shift along one edge so the copy stays in the face's plane.
+            let (a, b) = (mesh.positions[v[0] as usize], mesh.positions[v[1] as usize]);
+            let shift = (b - a).normalize() * 5.0e-5;
+            let base = mesh.positions.len() as u32;
+            for &j in &v {
+                let p = mesh.positions[j as usize] + shift;
+                mesh.positions.push(p);
+            }
+            stats.near_duplicate_faces += 1;
+            Face {
+                vertices: vec![base, base + 1, base + 2],
+                group: 0,
+            }
         };
         stats.duplicate_area += mesh.face_area(&dup);
         mesh.faces.push(dup);
-        stats.duplicate_faces += 1;
     }
 }
