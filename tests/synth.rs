@@ -531,7 +531,7 @@ fn reference_regions(mesh: &plumb::mesh::Mesh) -> usize {
         }
     }
     let mut parent: Vec<usize> = (0..tris.len()).collect();
-    fn root(p: &mut Vec<usize>, mut i: usize) -> usize {
+    fn root(p: &mut [usize], mut i: usize) -> usize {
         while p[i] != i {
             p[i] = p[p[i]];
             i = p[i];
