@@ -74,11 +74,11 @@ pub fn prepare_design(path: &Path, zones_path: Option<&Path>) -> Result<Prepared
     let zone_list = match zones_path {
         Some(z) => {
             let m = read::read_mesh(z)?;
-            Some(zones::zones_from_mesh(&m.mesh)?)
+            Some(zones::zones_from_mesh(&m.mesh, z)?.zones)
         }
         None => None,
     };
-    zones::assign_zones(&design, &mut surfaces, zone_list.as_deref());
+    let _derived = zones::assign_zones(&design, &mut surfaces, zone_list.as_deref());
     Ok(PreparedDesign { design, surfaces })
 }
 
@@ -214,10 +214,8 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
     let t = Instant::now();
     progress.start("register", None);
     let target = crate::register::sample_surfaces(&design.surfaces, 0.02);
-    let reg = crate::register::register(&cloud, &target, &Default::default()).map_err(|e| match e {
-        Error::Usage(m) => Error::unusable(&opts.scan, m),
-        e => e,
-    })?;
+    let ropts = crate::register::RegisterOptions { scan_path: opts.scan.clone(), ..Default::default() };
+    let reg = crate::register::register(&cloud, &target, &ropts)?;
     progress.finish("register");
     timings.push(("register", t.elapsed().as_secs_f64()));
 
@@ -264,7 +262,7 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         rules: report::RulesInfo { name: opts.rules.name.clone(), abs_m: opts.rules.tolerance.abs_m, rel_pct: opts.rules.tolerance.rel * 100.0 },
         processing: ProcessingInfo {
             voxel_m: opts.voxel,
-            outliers_removed: clean_stats.outliers_removed as u64,
+            outliers_removed: clean_stats.removed_outliers as u64,
             regions: regions.len(),
             scan_mesh_repair: scan.mesh_repair,
         },

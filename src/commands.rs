@@ -40,8 +40,8 @@ pub fn surfaces_listing(design_path: &Path, zones_path: Option<&Path>, json: boo
         let mut surfaces = mesh_segment::region_surfaces(&mesh, &regions);
         if let Some(z) = zones_path {
             let zm = read::read_mesh(z)?;
-            let zl = zones::zones_from_mesh(&zm.mesh)?;
-            zones::assign_zones(&design, &mut surfaces, Some(&zl));
+            let zl = zones::zones_from_mesh(&zm.mesh, z)?;
+            zones::assign_zones(&design, &mut surfaces, Some(&zl.zones));
         }
         (design, surfaces)
     };
