@@ -149,7 +149,7 @@ pub fn visible_surfaces(design: &Design, opts: &SurfaceOptions) -> Vec<Surface> 
         cancel_internal_faces(&mut regions, opts);
         let mut surfaces = Vec::new();
         for reg in &regions {
-            let visible = subtract_hidden(reg, ei, &solids, opts);
+            let visible = open_tiny(&subtract_hidden(reg, ei, &solids, opts));
             for poly in visible.0 {
                 if let Some(s) = build_surface(&poly, reg, ei, &origin, opts) {
                     surfaces.push(s);
@@ -444,6 +444,20 @@ fn subtract_hidden(
         }
     }
     visible
+}
+
+/// Morphological opening by 10 µm: the boolean difference can leave zero-width channels where
+/// two hidden sections touch along a line (a wall section against a column section), which would
+/// join parts that are not connected, e.g. a slab rim outside a wall to the room floor inside.
+/// Square (mitred) joins keep every corner, so dimensions move by well under a micrometre.
+fn open_tiny(mp: &MultiPolygon<f64>) -> MultiPolygon<f64> {
+    use geo::algorithm::buffer::{Buffer, BufferStyle, LineJoin};
+    const D: f64 = 1e-5;
+    if mp.0.is_empty() {
+        return mp.clone();
+    }
+    let shrunk = mp.buffer_with_style(BufferStyle::new(-D).line_join(LineJoin::Miter(0.1)));
+    shrunk.buffer_with_style(BufferStyle::new(D).line_join(LineJoin::Miter(0.1)))
 }
 
 type Rect = [f64; 4];

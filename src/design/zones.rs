@@ -380,6 +380,8 @@ pub struct DerivedZones {
     n: [usize; 3],
     cells: Vec<u8>,
     labels: Vec<i32>,
+    /// Each element's filled solid (bbox, k-DOP half-spaces `d·p <= off`), for exact tests.
+    fills: Vec<(Aabb, Vec<(Vector3<f64>, f64)>)>,
 }
 
 impl DerivedZones {
@@ -405,13 +407,59 @@ impl DerivedZones {
                 return self.exterior_index();
             };
             if self.cells.get(c).copied() == Some(EMPTY) {
-                return match self.labels.get(c).copied().unwrap_or(UNLABELED) {
-                    UNLABELED => None,
-                    l => Some(l as usize),
-                };
+                return self.label_of(c);
             }
         }
-        None
+        // The voxels say solid, but they are conservative: if the point is exactly in free
+        // space (a narrow strip beside a wall), the room is in a neighbouring voxel.
+        if self.in_fill(p) {
+            return None;
+        }
+        self.nearest_front_label(p, n)
+    }
+
+    fn in_fill(&self, p: &Point3<f64>) -> bool {
+        self.fills.iter().any(|(b, planes)| b.inflated(1e-6).contains(p) && planes.iter().all(|(d, off)| d.dot(&p.coords) < off - 1e-6))
+    }
+
+    fn label_of(&self, c: usize) -> Option<usize> {
+        match self.labels.get(c).copied().unwrap_or(UNLABELED) {
+            UNLABELED => None,
+            l => Some(l as usize),
+        }
+    }
+
+    /// The nearest empty voxel in front of `p` within two voxels: a narrow strip beside a wall
+    /// (a column protruding 5 cm) looks along the wall's thickened voxels, but the room is
+    /// right beside it.
+    fn nearest_front_label(&self, p: &Point3<f64>, n: &Vector3<f64>) -> Option<usize> {
+        let q = (p - self.origin) / self.h;
+        let c = [q.x.floor() as i64, q.y.floor() as i64, q.z.floor() as i64];
+        let mut best: Option<(f64, usize)> = None;
+        for dk in -2..=2i64 {
+            for dj in -2..=2i64 {
+                for di in -2..=2i64 {
+                    let (i, j, k) = (c[0] + di, c[1] + dj, c[2] + dk);
+                    if i < 0 || j < 0 || k < 0 || i >= self.n[0] as i64 || j >= self.n[1] as i64 || k >= self.n[2] as i64 {
+                        continue;
+                    }
+                    let idx = self.idx(i as usize, j as usize, k as usize);
+                    if self.cells.get(idx).copied() != Some(EMPTY) {
+                        continue;
+                    }
+                    let centre = self.origin + Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * self.h;
+                    let d = centre - p;
+                    if d.dot(n) <= 0.0 {
+                        continue;
+                    }
+                    let dist = d.norm();
+                    if best.is_none_or(|(bd, _)| dist < bd) {
+                        best = Some((dist, idx));
+                    }
+                }
+            }
+        }
+        best.and_then(|(_, idx)| self.label_of(idx))
     }
 
     fn exterior_index(&self) -> Option<usize> {
@@ -441,6 +489,7 @@ pub fn derive_zones(design: &Design, opts: &DeriveOptions) -> DerivedZones {
             n: [0; 3],
             cells: Vec::new(),
             labels: Vec::new(),
+            fills: Vec::new(),
         };
     }
     let size = bbox.size();
@@ -457,6 +506,7 @@ pub fn derive_zones(design: &Design, opts: &DeriveOptions) -> DerivedZones {
         n,
         cells: vec![EMPTY; total],
         labels: vec![UNLABELED; total],
+        fills: design.elements.iter().map(|e| (e.bbox(), kdop_planes(&e.mesh))).collect(),
     };
     for e in &design.elements {
         rasterise_kdop(&mut g, &e.mesh);

@@ -1,5 +1,6 @@
 //! The truth of a case: visible design surfaces, their as-built counterparts, deltas, zones.
 
+use std::collections::BTreeMap;
 use super::building::{to_m, Building};
 use super::grid::{axis_normal, contract_axes, plane_axes, CellGrid};
 use super::pose::Pose;
@@ -215,6 +216,28 @@ pub fn zone_of(
     } else {
         (Some("z_ext_1".into()), Some("exterior".into()))
     }
+}
+
+/// Zone of a whole surface: the area-weighted majority of [`zone_of`] over its cells, so that a
+/// U-shaped column face whose centroid falls behind a partition still takes the rooms it faces.
+/// Ties go to the first label in sorted order (null, then zone names).
+pub fn zone_of_surface(b: &Building, s: &SkinSurface) -> (Option<String>, Option<String>) {
+    let (a0, a1) = super::grid::plane_axes(s.axis);
+    let normal = s.normal();
+    let mut votes: BTreeMap<(Option<String>, Option<String>), f64> = BTreeMap::new();
+    for r in &s.rects {
+        let mut c = [0.0; 3];
+        c[s.axis] = s.plane;
+        c[a0] = 0.5 * (r[0][0] + r[0][1]);
+        c[a1] = 0.5 * (r[1][0] + r[1][1]);
+        let area = (r[0][1] - r[0][0]) * (r[1][1] - r[1][0]);
+        *votes.entry(zone_of(b, c, normal)).or_default() += area;
+    }
+    let best = votes.iter().fold(None::<(&(Option<String>, Option<String>), f64)>, |acc, (k, &w)| match acc {
+        Some((_, bw)) if bw >= w - 1e-12 => acc,
+        _ => Some((k, w)),
+    });
+    best.map(|(k, _)| k.clone()).unwrap_or((None, None))
 }
 
 /// Number of limits (|Δ| > 0.10 m, |Δ|/design > 2 %) one side length exceeds.
@@ -479,7 +502,7 @@ impl Truth {
                 let foul = delta.map_or(0, |dl| {
                     side_foul(d.dims[0], dl[0]).max(side_foul(d.dims[1], dl[1]))
                 });
-                let (zone, zone_kind) = zone_of(design, d.centroid, d.normal());
+                let (zone, zone_kind) = zone_of_surface(design, d);
                 let role = match &d.opening {
                     Some(o) => {
                         format!("{}/{}/reveal:{}", d.element, normal_name(d.axis, d.sign), o)
