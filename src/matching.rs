@@ -18,6 +18,7 @@ use crate::cloud::PointCloud;
 use crate::design::Surface;
 use crate::geom::{Point2, Point3};
 use crate::segment::cloud::Region;
+use std::collections::HashMap;
 
 /// Parameters of [`match_surfaces`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -181,7 +182,7 @@ pub fn match_surfaces(
     let owned = split_points(&assigned, &feet, cloud, regions, opts);
 
     let mut used = vec![false; regions.len()];
-    let per_surface = owned
+    let per_surface: Vec<Option<SurfaceMatch>> = owned
         .into_iter()
         .enumerate()
         .map(|(s, parts)| {
@@ -213,6 +214,8 @@ pub fn match_surfaces(
             })
         })
         .collect();
+    let mut per_surface = per_surface;
+    direct_matches(&feet, cloud, &mut per_surface, opts);
     let mut unmatched_regions: Vec<usize> = regions
         .iter()
         .zip(&used)
@@ -224,6 +227,159 @@ pub fn match_surfaces(
         per_surface,
         unmatched_regions,
     }
+}
+
+/// Points of narrow surfaces, straight from the cloud.
+///
+/// Region growing cannot resolve a face a few point spacings wide (a column protruding 5 cm
+/// from a wall, a beam's underside beside the wall it sits on): its points' normals blend with
+/// the neighbouring faces and its region is dropped as too thin. Yet such strips bound the
+/// faces next to them, so the measurement needs their built planes. For every surface still
+/// unmatched, the points over its footprint whose normals are not perpendicular to it are
+/// histogrammed by height above the design plane; the strongest peak within `max_offset` is
+/// the built face, and the points within 2 cm of it are its match.
+fn direct_matches(feet: &[Footprint], cloud: &PointCloud, per_surface: &mut [Option<SurfaceMatch>], opts: &MatchOptions) {
+    const CELL: f64 = 0.25;
+    const MARGIN: f64 = 0.02;
+    const BIN: f64 = 0.01;
+    const BAND: f64 = 0.02;
+    if per_surface.iter().all(Option::is_some) || cloud.is_empty() {
+        return;
+    }
+    let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+    for (i, p) in cloud.positions.iter().enumerate() {
+        grid.entry(cell_key(p, CELL)).or_default().push(i as u32);
+    }
+    let have_normals = cloud.normals.len() == cloud.len();
+    // Points that regions already gave to a surface belong to that face, not to a strip.
+    let mut owned = vec![false; cloud.len()];
+    for m in per_surface.iter().flatten() {
+        for &p in &m.points {
+            if let Some(o) = owned.get_mut(p as usize) {
+                *o = true;
+            }
+        }
+    }
+    let spacing = mean_spacing(cloud);
+    for (s, slot) in per_surface.iter_mut().enumerate() {
+        if slot.is_some() {
+            continue;
+        }
+        let f = &feet[s];
+        let n = f.s.frame.normal;
+        // The 3D box over the footprint, extruded both ways by the offset search range.
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for (u, v) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+            let q = Point2::new(f.bbox[0][u], f.bbox[1][v]);
+            for h in [-opts.max_offset, opts.max_offset] {
+                let p = f.s.frame.to_3d(&q) + n.into_inner() * h;
+                for k in 0..3 {
+                    lo[k] = lo[k].min(p[k] - MARGIN);
+                    hi[k] = hi[k].max(p[k] + MARGIN);
+                }
+            }
+        }
+        let (klo, khi) = (cell_key(&Point3::from(lo), CELL), cell_key(&Point3::from(hi), CELL));
+        if (0..3).map(|k| (khi[k] - klo[k] + 1).max(0)).product::<i64>() > 4_000_000 {
+            continue;
+        }
+        let mut cand: Vec<(u32, f64)> = Vec::new();
+        for i in klo[0]..=khi[0] {
+            for j in klo[1]..=khi[1] {
+                for k in klo[2]..=khi[2] {
+                    let Some(ids) = grid.get(&[i, j, k]) else { continue };
+                    for &id in ids {
+                        let p = &cloud.positions[id as usize];
+                        if owned[id as usize] {
+                            continue;
+                        }
+                        if have_normals && cloud.normals[id as usize].dot(&n).abs() < 0.6 {
+                            continue;
+                        }
+                        if let Some((_, h)) = f.locate(p, MARGIN) {
+                            if h.abs() <= opts.max_offset {
+                                cand.push((id, h));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if cand.len() < opts.min_points {
+            continue;
+        }
+        let nb = (2.0 * opts.max_offset / BIN).ceil() as usize + 1;
+        let mut hist = vec![0usize; nb];
+        for &(_, h) in &cand {
+            hist[(((h + opts.max_offset) / BIN) as usize).min(nb - 1)] += 1;
+        }
+        // The 3-bin window nearest the design plane that holds a tenth of the points the
+        // face would give if fully seen: the face itself, not a bigger parallel face behind it.
+        let score = |b: usize| hist[b.saturating_sub(1)..(b + 2).min(nb)].iter().sum::<usize>();
+        let centre = |b: usize| -opts.max_offset + (b as f64 + 0.5) * BIN;
+        let expected = f.s.area / (spacing * spacing);
+        let need = (0.1 * expected).max(opts.min_points as f64) as usize;
+        let local_max = |b: usize| score(b) >= score(b.saturating_sub(1)) && score(b) >= score((b + 1).min(nb - 1));
+        if std::env::var("PLUMB_DEBUG").is_ok() {
+            let peaks: Vec<(f64, usize)> = (0..nb).filter(|&b| local_max(b) && score(b) > 5).map(|b| (centre(b), score(b))).collect();
+            eprintln!("direct {} cand {} need {} peaks {:?}", f.s.id, cand.len(), need, peaks);
+        }
+        let Some(best) = (0..nb)
+            .filter(|&b| score(b) >= need && local_max(b))
+            .min_by(|&a, &b| centre(a).abs().total_cmp(&centre(b).abs()))
+        else {
+            continue;
+        };
+        let peak = centre(best);
+        let mut points: Vec<u32> = cand.iter().filter(|(_, h)| (h - peak).abs() <= BAND).map(|(id, _)| *id).collect();
+        if points.len() < opts.min_points {
+            continue;
+        }
+        points.sort_unstable();
+        let distance = thesis_distance(f, cloud, &points, opts.d_max);
+        *slot = Some(SurfaceMatch { regions: Vec::new(), points, distance, region_label: "direct".into() });
+    }
+}
+
+/// Typical point spacing: the cloud's voxel size, estimated from a sample of nearest-neighbour
+/// distances (the median, so outliers do not count).
+fn mean_spacing(cloud: &PointCloud) -> f64 {
+    const CELL: f64 = 0.1;
+    let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+    for (i, p) in cloud.positions.iter().enumerate() {
+        grid.entry(cell_key(p, CELL)).or_default().push(i as u32);
+    }
+    let step = (cloud.len() / 2000).max(1);
+    let mut d: Vec<f64> = (0..cloud.len())
+        .step_by(step)
+        .filter_map(|i| {
+            let p = &cloud.positions[i];
+            let k = cell_key(p, CELL);
+            let mut best = f64::INFINITY;
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        for &j in grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]).map(Vec::as_slice).unwrap_or(&[]) {
+                            if j as usize != i {
+                                best = best.min((cloud.positions[j as usize] - p).norm());
+                            }
+                        }
+                    }
+                }
+            }
+            best.is_finite().then_some(best)
+        })
+        .collect();
+    if d.is_empty() {
+        return 0.02;
+    }
+    d.sort_by(f64::total_cmp);
+    d[d.len() / 2].max(1e-3)
+}
+
+fn cell_key(p: &Point3<f64>, cell: f64) -> [i64; 3] {
+    [(p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64]
 }
 
 /// The region's normal sign when its point normals agree on one (≥ 90 %), else `None`.

@@ -347,8 +347,13 @@ pub fn fit_planes(surfaces: &[Surface], cloud: &PointCloud, assigned: &[Vec<u32>
 pub fn measure_all(surfaces: &[Surface], cloud: &PointCloud, assigned: &[Vec<u32>], opts: &MeasureOptions) -> Vec<Option<Measurement>> {
     let model = EndModel::new(surfaces);
     let fits = fit_planes(surfaces, cloud, assigned, opts);
+    let index = CloudIndex::new(cloud);
     (0..surfaces.len())
-        .map(|i| measure_one(i, surfaces, cloud, &assigned[i], &fits, &model, opts))
+        .map(|i| {
+            let mut own = assigned[i].clone();
+            own.sort_unstable();
+            measure_one(i, surfaces, &index, &own, &fits, &model, opts)
+        })
         .collect()
 }
 
@@ -356,12 +361,13 @@ pub fn measure_all(surfaces: &[Surface], cloud: &PointCloud, assigned: &[Vec<u32
 fn measure_one(
     i: usize,
     surfaces: &[Surface],
-    cloud: &PointCloud,
+    index: &CloudIndex,
     idx: &[u32],
     fits: &[Option<PlaneFit>],
     model: &EndModel,
     opts: &MeasureOptions,
 ) -> Option<Measurement> {
+    let cloud = index.cloud;
     let s = &surfaces[i];
     let fit = fits[i]?;
     let n = s.frame.normal;
@@ -393,12 +399,27 @@ fn measure_one(
             let info = &model.ends[i][axis][e];
             let edge = observed_edge(&pts2, axis, e == 1, info, opts);
             let bound = bounding_position(s, &frame, axis, info, surfaces, fits);
+            if std::env::var("PLUMB_DEBUG_SURF").ok().as_deref() == Some(s.id.as_str()) {
+                let names: Vec<&str> = info.bounding.iter().map(|&j| surfaces[j].id.as_str()).collect();
+                eprintln!("{} axis {axis} end {e}: design {:.4} edge {:?} bound {:?} flush {} bounding {:?}", s.id, info.design, edge, bound, info.flush, names);
+            }
+            let sign = if e == 1 { 1.0 } else { -1.0 };
+            // Positive: the observed edge lies beyond (outward of) the other position.
+            let beyond = |x: f64, of: f64| sign * (x - of);
             let pick = match (edge, bound, info.flush) {
                 (_, Some(b), true) => Some((b, EndSource::BoundingPlane)),
-                (None, Some(b), false) => Some((b, EndSource::BoundingPlane)),
-                (Some(x), Some(b), false) if (x.0 - b.0).abs() <= opts.agree_tol => Some((b, EndSource::BoundingPlane)),
-                (Some(x), _, false) => Some((x, EndSource::Edge)),
-                _ => None,
+                (_, None, true) => None,
+                // Points running past the bounding plane: the design's neighbour is not where
+                // this face ends any more (a moved partition); the points are the evidence.
+                (Some(x), Some(b), false) if beyond(x.0, b.0) > opts.agree_tol => Some((x, EndSource::Edge)),
+                // Short of it or agreeing: the face runs to its neighbour, the rest is shadow.
+                (_, Some(b), false) => Some((b, EndSource::BoundingPlane)),
+                (Some(x), None, false) => {
+                    let short = -beyond(x.0, info.design) > opts.agree_tol;
+                    let shadow = short && shadowed(index, idx, &frame, axis, x.0, info.design, s.extent[1 - axis]);
+                    (!shadow).then_some((x, EndSource::Edge))
+                }
+                (None, None, false) => None,
             };
             match pick {
                 Some(((p, sg), src)) => {
@@ -415,6 +436,86 @@ fn measure_one(
         }
     }
     Some(Measurement { plane: fit.plane, points: fit.inliers, rms: fit.rms, offset, coverage, built, uncertainty: unc, ends })
+}
+
+/// A coarse uniform grid over the cloud, for "what lies in front of this patch" queries.
+struct CloudIndex<'a> {
+    cloud: &'a PointCloud,
+    cells: std::collections::HashMap<[i64; 3], Vec<u32>>,
+}
+
+const INDEX_CELL: f64 = 0.25;
+
+impl<'a> CloudIndex<'a> {
+    fn new(cloud: &'a PointCloud) -> Self {
+        let mut cells: std::collections::HashMap<[i64; 3], Vec<u32>> = std::collections::HashMap::new();
+        for (i, p) in cloud.positions.iter().enumerate() {
+            cells.entry(key(p)).or_default().push(i as u32);
+        }
+        CloudIndex { cloud, cells }
+    }
+
+    /// Indices of the points inside an axis-aligned box.
+    fn in_box(&self, lo: &Point3<f64>, hi: &Point3<f64>, mut f: impl FnMut(u32)) {
+        let (a, b) = (key(lo), key(hi));
+        if (0..3).map(|k| (b[k] - a[k] + 1).max(0)).product::<i64>() > 1_000_000 {
+            return;
+        }
+        for i in a[0]..=b[0] {
+            for j in a[1]..=b[1] {
+                for k in a[2]..=b[2] {
+                    for &id in self.cells.get(&[i, j, k]).map(Vec::as_slice).unwrap_or(&[]) {
+                        f(id);
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn key(p: &Point3<f64>) -> [i64; 3] {
+    [(p.x / INDEX_CELL).floor() as i64, (p.y / INDEX_CELL).floor() as i64, (p.z / INDEX_CELL).floor() as i64]
+}
+
+/// True when something stands in front of the strip between an observed edge `x` and the
+/// design end `design` (along `axis`, across `across`): then the points may stop at the edge of
+/// a scan shadow rather than at the end of the face, and the end is not observed. Without an
+/// occluder the face really ends there. The scanner positions are unknown, so "in front" is
+/// the slab from 5 cm to 2.5 m above the face.
+fn shadowed(index: &CloudIndex, own: &[u32], frame: &crate::geom::PlaneFrame, axis: usize, x: f64, design: f64, across: [f64; 2]) -> bool {
+    const NEAR: f64 = 0.05;
+    const FAR: f64 = 2.5;
+    const MIN_OCCLUDER_POINTS: usize = 10;
+    let (a0, a1) = (x.min(design), x.max(design));
+    let corner = |s: f64, t: f64, h: f64| {
+        let q = if axis == 0 { Point2::new(s, t) } else { Point2::new(t, s) };
+        frame.to_3d(&q) + frame.normal.into_inner() * h
+    };
+    let mut lo = Point3::from([f64::INFINITY; 3]);
+    let mut hi = Point3::from([f64::NEG_INFINITY; 3]);
+    for s in [a0, a1] {
+        for t in across {
+            for h in [NEAR, FAR] {
+                let c = corner(s, t, h);
+                lo = lo.inf(&c);
+                hi = hi.sup(&c);
+            }
+        }
+    }
+    let mut count = 0usize;
+    index.in_box(&lo, &hi, |id| {
+        if count >= MIN_OCCLUDER_POINTS || own.binary_search(&id).is_ok() {
+            return;
+        }
+        let Some(p) = index.cloud.positions.get(id as usize) else { return };
+        let h = frame.height(p);
+        let q = frame.to_2d(p);
+        let (along, side) = if axis == 0 { (q.x, q.y) } else { (q.y, q.x) };
+        if h > NEAR && h < FAR && along >= a0 && along <= a1 && side >= across[0] && side <= across[1] {
+            count += 1;
+        }
+    });
+    count >= MIN_OCCLUDER_POINTS
 }
 
 /// Signed offset of the built plane from the design plane, at the design centroid.
@@ -523,9 +624,10 @@ fn bounding_position(
     let best = info.bounding.iter().filter_map(|&j| fits[j].map(|f| (j, f))).max_by_key(|(_, f)| f.inliers)?;
     let (j, f) = best;
     let t = &surfaces[j];
-    // A narrow strip pins its offset well but not its tilt: then keep the design normal.
-    let narrow = t.dims().iter().any(|d| *d < 0.2);
-    let plane = if narrow { Plane::from_point_normal(&f.centroid, t.frame.normal) } else { f.plane };
+    // The bounding face's built position, with its design direction: a slab edge 0.2 m tall or
+    // a 5 cm strip pins its offset well but not its tilt, and a tilt extrapolated to the middle
+    // of a 3 m wall would move the end by centimetres.
+    let plane = Plane::from_point_normal(&f.centroid, t.frame.normal);
     let base = frame.origin + odir.into_inner() * mid;
     let den = plane.normal.dot(&dir);
     if den.abs() < 0.5 {

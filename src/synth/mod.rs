@@ -17,6 +17,7 @@
 //! every variant), so that a face keeps its identity when the building grows.
 
 pub mod building;
+pub mod eval;
 pub mod files;
 pub mod grid;
 pub mod mesh_artefacts;
