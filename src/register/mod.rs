@@ -16,7 +16,7 @@ use crate::clean::{normals::estimate_normals, Knn};
 use crate::cloud::PointCloud;
 use crate::geom::{iso_to_rows, Isometry3, Point3, Translation3, Vector3};
 use crate::{Error, Result};
-use icp::{icp, inlier_stats, Gate, IcpParams};
+use icp::{correspond, icp, inlier_stats, Gate, IcpParams};
 use serde::{Serialize, Serializer};
 use std::path::PathBuf;
 
@@ -137,8 +137,27 @@ pub fn register(
     let (coarse_p, coarse_n) = pick(&stride(scan.len(), opts.coarse_points.max(10)));
     let tree = Knn::new(&target.points);
 
-    let (best, tried) = coarse_search(&fine_p, &fine_n, &coarse_p, &coarse_n, target, &tree, opts);
-    let fine = icp(&fine_p, &fine_n, target, &tree, best, &opts.fine);
+    let (candidates, tried) = coarse_search(&fine_p, &fine_n, &coarse_p, &coarse_n, target, &tree, opts);
+    // Near-symmetric plans leave several coarse candidates close; a fine fit of each (on a
+    // smaller subsample) separates them by how many points land within a centimetre.
+    let (mid_p, mid_n) = pick(&stride(scan.len(), opts.icp_points.clamp(10, 20_000)));
+    let tight_gate = Gate { dist: 0.01, slack: opts.fine.search_slack, angle_deg: opts.score_angle_deg };
+    // Ranked by how many design surfaces the scan supports, then by inlier fraction: a nearly
+    // symmetric building turned 180° can put as many points on the design as the right pose
+    // (its big walls coincide either way), but only the right pose puts its small faces —
+    // reveals, strips — where the design has them.
+    let mut best: Option<((usize, f64), Isometry3<f64>)> = None;
+    for init in candidates.iter().take(3) {
+        let t = settle(&mid_p, &mid_n, target, &tree, *init, opts);
+        let (fit, _) = inlier_stats(&mid_p, &mid_n, target, &tree, &t, &tight_gate);
+        let support = surface_support(&mid_p, &mid_n, target, &tree, &t, &tight_gate);
+        let key = (support, fit);
+        if best.as_ref().is_none_or(|(bk, _)| key.0 > bk.0 || (key.0 == bk.0 && key.1 > bk.1 + 1e-12)) {
+            best = Some((key, t));
+        }
+    }
+    let start = best.map_or_else(Isometry3::identity, |b| b.1);
+    let fine = icp(&fine_p, &fine_n, target, &tree, start, &tight_params(&opts.fine));
     let dist = fine.scale.max(opts.fine.scale_floor);
     let (fitness, rmse) = inlier_stats(
         &scan.positions,
@@ -180,7 +199,7 @@ fn coarse_search(
     target: &Target,
     tree: &Knn,
     opts: &RegisterOptions,
-) -> (Isometry3<f64>, usize) {
+) -> (Vec<Isometry3<f64>>, usize) {
     let level = coarse::level_rotation(hist_n);
     let lev_n: Vec<Vector3<f64>> = hist_n.iter().map(|n| level * n).collect();
     let wide = IcpParams {
@@ -196,7 +215,7 @@ fn coarse_search(
         slack: 0.03,
         angle_deg: opts.score_angle_deg,
     };
-    let mut best: Option<(f64, f64, Isometry3<f64>)> = None;
+    let mut scored: Vec<(f64, f64, Isometry3<f64>)> = Vec::new();
     let mut tried = 0;
     for theta in coarse::yaw_candidates(&lev_n, target) {
         let rot = coarse::yaw(theta) * level;
@@ -234,19 +253,83 @@ fn coarse_search(
                 let r = icp(cp, cn, target, tree, init, &wide);
                 let (fit, rmse) = inlier_stats(cp, cn, target, tree, &r.transform, &gate);
                 tried += 1;
-                let better = match &best {
-                    None => true,
-                    Some((bf, br, _)) => {
-                        fit > *bf + 1e-12 || ((fit - bf).abs() <= 1e-12 && rmse < *br)
-                    }
-                };
-                if better {
-                    best = Some((fit, rmse, r.transform));
+                scored.push((fit, rmse, r.transform));
+            }
+        }
+    }
+    // Best first (inlier fraction, then rmse); candidates that converged to the same pose
+    // (within 1° and 5 cm) count once.
+    scored.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.total_cmp(&b.1)));
+    let mut out: Vec<Isometry3<f64>> = Vec::new();
+    for (_, _, t) in scored {
+        let dup = out.iter().any(|o| o.rotation.angle_to(&t.rotation) < 1f64.to_radians() && (o.translation.vector - t.translation.vector).norm() < 0.05);
+        if !dup {
+            out.push(t);
+        }
+    }
+    (out, tried)
+}
+
+/// Number of design surfaces that at least three scan points land on within `gate`.
+fn surface_support(p: &[Point3<f64>], n: &[Vector3<f64>], target: &Target, tree: &Knn, t: &Isometry3<f64>, gate: &Gate) -> usize {
+    let cos_min = gate.angle_deg.to_radians().cos();
+    let mut hits: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+    for (s, sn) in p.iter().zip(n) {
+        let x = t * s;
+        if let Some((r, j)) = correspond(tree, target, &x, &(t.rotation * sn), gate.dist + gate.slack, cos_min) {
+            if r.abs() <= gate.dist {
+                if let Some(&sid) = target.surface.get(j) {
+                    *hits.entry(sid).or_default() += 1;
                 }
             }
         }
     }
-    (best.map_or_else(Isometry3::identity, |b| b.2), tried)
+    hits.values().filter(|&&c| c >= 3).count()
+}
+
+/// ICP settings for the last, tight stage: the scale starts at a few centimetres and only
+/// shrinks, so faces built elsewhere keep zero weight.
+fn tight_params(fine: &IcpParams) -> IcpParams {
+    IcpParams { scale_start: 0.03, scale_decay: 0.8, ..*fine }
+}
+
+/// Fine ICP from `init`, then a move to the dominant mode of the residuals along each design
+/// axis, then a tight ICP.
+///
+/// A building that grew (a wall 6 cm further out, walls 15 cm taller) leaves the robust scale
+/// wide enough to hold both the unchanged and the moved faces, and ICP settles half-way between
+/// them, a few centimetres off everything. Per axis, the displacements of the points whose
+/// normals face that axis then form two peaks; moving onto the larger one and refitting with a
+/// tight scale aligns the scan on the faces that did not move.
+fn settle(p: &[Point3<f64>], n: &[Vector3<f64>], target: &Target, tree: &Knn, init: Isometry3<f64>, opts: &RegisterOptions) -> Isometry3<f64> {
+    const RANGE: f64 = 0.15;
+    const BIN: f64 = 0.005;
+    let t = icp(p, n, target, tree, init, &opts.fine).transform;
+    let cos_min = opts.fine.max_normal_angle_deg.to_radians().cos();
+    let nb = (2.0 * RANGE / BIN) as usize;
+    let mut shift = Vector3::zeros();
+    for axis in [Vector3::x(), Vector3::y(), Vector3::z()] {
+        let mut hist = vec![0usize; nb];
+        for (s, sn) in p.iter().zip(n) {
+            let x = t * s;
+            let Some((r, j)) = correspond(tree, target, &x, &(t.rotation * sn), RANGE, cos_min) else { continue };
+            let Some(nq) = target.normals.get(j) else { continue };
+            let c = nq.dot(&axis);
+            if c.abs() < 0.95 || r.abs() >= RANGE {
+                continue;
+            }
+            let d = r * c.signum();
+            hist[(((d + RANGE) / BIN) as usize).min(nb - 1)] += 1;
+        }
+        let win = |b: usize| hist[b.saturating_sub(1)..(b + 2).min(nb)].iter().sum::<usize>();
+        let Some(peak) = (0..nb).max_by_key(|&b| (win(b), usize::MAX - b.abs_diff(nb / 2))) else { continue };
+        let d = -RANGE + (peak as f64 + 0.5) * BIN;
+        if d.abs() > 2.0 * BIN {
+            shift -= axis * d;
+        }
+    }
+    let moved = Translation3::from(shift) * t;
+    icp(p, n, target, tree, moved, &tight_params(&opts.fine)).transform
 }
 
 #[cfg(test)]
