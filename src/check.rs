@@ -230,12 +230,13 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
     timings.push(("segment", t.elapsed().as_secs_f64()));
 
     let t = Instant::now();
-    let matching = crate::matching::match_surfaces(&design.surfaces, &registered, &regions, &Default::default());
+    let match_opts = crate::matching::MatchOptions::default();
+    let matching = crate::matching::match_surfaces(&design.surfaces, &registered, &regions, &match_opts);
     timings.push(("match", t.elapsed().as_secs_f64()));
 
     let t = Instant::now();
     let assigned: Vec<Vec<u32>> = matching.per_surface.iter().map(|m| m.as_ref().map(|m| m.points.clone()).unwrap_or_default()).collect();
-    let mopts = MeasureOptions { spacing: opts.voxel, ..Default::default() };
+    let mopts = MeasureOptions { spacing: opts.voxel, search_margin: match_opts.footprint_margin, ..Default::default() };
     let measurements = measure::measure_all(&design.surfaces, &registered, &assigned, &mopts);
     timings.push(("measure", t.elapsed().as_secs_f64()));
 

@@ -16,7 +16,8 @@
 
 use crate::cloud::PointCloud;
 use crate::design::Surface;
-use crate::geom::{Point2, Point3};
+use crate::geom::{Point2, Point3, Vector3};
+use nalgebra::Matrix3;
 use crate::segment::cloud::Region;
 use std::collections::HashMap;
 
@@ -261,19 +262,25 @@ fn direct_matches(feet: &[Footprint], cloud: &PointCloud, per_surface: &mut [Opt
         }
     }
     let spacing = mean_spacing(cloud);
+    let moves = element_displacements(feet, cloud, per_surface);
     for (s, slot) in per_surface.iter_mut().enumerate() {
         if slot.is_some() {
             continue;
         }
         let f = &feet[s];
         let n = f.s.frame.normal;
+        // Where the rest of this element was found: a column built 0.5 m east takes its
+        // narrow strips with it.
+        let d = moves.get(&f.s.element).copied().unwrap_or_else(Vector3::zeros);
+        let h0 = n.dot(&d);
+        let slide = d - n.into_inner() * h0;
         // The 3D box over the footprint, extruded both ways by the offset search range.
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
         for (u, v) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
             let q = Point2::new(f.bbox[0][u], f.bbox[1][v]);
             for h in [-opts.max_offset, opts.max_offset] {
-                let p = f.s.frame.to_3d(&q) + n.into_inner() * h;
+                let p = f.s.frame.to_3d(&q) + n.into_inner() * (h + h0) + slide;
                 for k in 0..3 {
                     lo[k] = lo[k].min(p[k] - MARGIN);
                     hi[k] = hi[k].max(p[k] + MARGIN);
@@ -297,9 +304,9 @@ fn direct_matches(feet: &[Footprint], cloud: &PointCloud, per_surface: &mut [Opt
                         if have_normals && cloud.normals[id as usize].dot(&n).abs() < 0.6 {
                             continue;
                         }
-                        if let Some((_, h)) = f.locate(p, MARGIN) {
-                            if h.abs() <= opts.max_offset {
-                                cand.push((id, h));
+                        if let Some((_, h)) = f.locate(&(p - slide), MARGIN) {
+                            if (h - h0).abs() <= opts.max_offset {
+                                cand.push((id, h - h0));
                             }
                         }
                     }
@@ -333,6 +340,9 @@ fn direct_matches(feet: &[Footprint], cloud: &PointCloud, per_surface: &mut [Opt
         };
         let peak = centre(best);
         let mut points: Vec<u32> = cand.iter().filter(|(_, h)| (h - peak).abs() <= BAND).map(|(id, _)| *id).collect();
+        for &id in &points {
+            owned[id as usize] = true;
+        }
         if points.len() < opts.min_points {
             continue;
         }
@@ -340,6 +350,35 @@ fn direct_matches(feet: &[Footprint], cloud: &PointCloud, per_surface: &mut [Opt
         let distance = thesis_distance(f, cloud, &points, opts.d_max);
         *slot = Some(SurfaceMatch { regions: Vec::new(), points, distance, region_label: "direct".into() });
     }
+}
+
+/// Each element's displacement from its design position, from the surfaces regions matched:
+/// least squares over `n_s · d = median height of s's points above its design plane`, weighted
+/// by point count; directions no matched face constrains stay at zero (a small ridge term).
+fn element_displacements(feet: &[Footprint], cloud: &PointCloud, per_surface: &[Option<SurfaceMatch>]) -> HashMap<usize, Vector3<f64>> {
+    let mut systems: HashMap<usize, (Matrix3<f64>, Vector3<f64>)> = HashMap::new();
+    for (f, m) in feet.iter().zip(per_surface) {
+        let Some(m) = m else { continue };
+        let mut h: Vec<f64> = m.points.iter().filter_map(|&i| cloud.positions.get(i as usize)).map(|p| f.s.frame.height(p)).collect();
+        if h.is_empty() {
+            continue;
+        }
+        h.sort_by(f64::total_cmp);
+        let med = h[h.len() / 2];
+        let w = (h.len() as f64).min(1000.0);
+        let n = f.s.frame.normal.into_inner();
+        let e = systems.entry(f.s.element).or_insert((Matrix3::zeros(), Vector3::zeros()));
+        e.0 += n * n.transpose() * w;
+        e.1 += n * (med * w);
+    }
+    systems
+        .into_iter()
+        .filter_map(|(el, (a, b))| {
+            let ridge = 1e-3 * a.trace().max(1e-9);
+            let d = (a + Matrix3::identity() * ridge).try_inverse()? * b;
+            Some((el, d))
+        })
+        .collect()
 }
 
 /// Typical point spacing: the cloud's voxel size, estimated from a sample of nearest-neighbour

@@ -27,11 +27,15 @@ pub struct MeasureOptions {
     pub min_points: usize,
     /// An observed edge and a bounding plane agreeing within this are the same end, metres.
     pub agree_tol: f64,
+    /// How far beyond its design polygon matching looked for a surface's points, metres: an
+    /// edge found there is where the search stopped, not where the face ends (the ground
+    /// around a slab's underside, a facade running on past its design).
+    pub search_margin: f64,
 }
 
 impl Default for MeasureOptions {
     fn default() -> Self {
-        MeasureOptions { spacing: 0.02, min_coverage: 0.2, min_points: 20, agree_tol: 0.03 }
+        MeasureOptions { spacing: 0.02, min_coverage: 0.2, min_points: 20, agree_tol: 0.03, search_margin: 0.6 }
     }
 }
 
@@ -387,55 +391,128 @@ fn measure_one(
         .map(|p| frame.to_2d(p))
         .collect();
     let offset = centroid_offset(s, &fit);
-    let coverage = coverage(s, &pts2, opts.spacing);
-    let mut built = [None, None];
-    let mut unc = [0.0; 2];
-    let mut ends = [[EndSource::Unobserved; 2]; 2];
-    let sigma_pt = fit.rms.max(0.5e-3);
-    for axis in 0..2 {
-        let mut pos = [0.0; 2];
-        let mut sig = [0.0; 2];
-        for e in 0..2 {
-            let info = &model.ends[i][axis][e];
-            let edge = observed_edge(&pts2, axis, e == 1, info, opts);
-            let bound = bounding_position(s, &frame, axis, info, surfaces, fits);
-            if std::env::var("PLUMB_DEBUG_SURF").ok().as_deref() == Some(s.id.as_str()) {
-                let names: Vec<&str> = info.bounding.iter().map(|&j| surfaces[j].id.as_str()).collect();
-                eprintln!("{} axis {axis} end {e}: design {:.4} edge {:?} bound {:?} flush {} bounding {:?}", s.id, info.design, edge, bound, info.flush, names);
-            }
-            let sign = if e == 1 { 1.0 } else { -1.0 };
-            // Positive: the observed edge lies beyond (outward of) the other position.
-            let beyond = |x: f64, of: f64| sign * (x - of);
-            let pick = match (edge, bound, info.flush) {
-                (_, Some(b), true) => Some((b, EndSource::BoundingPlane)),
-                (_, None, true) => None,
-                // Points running past the bounding plane: the design's neighbour is not where
-                // this face ends any more (a moved partition); the points are the evidence.
-                (Some(x), Some(b), false) if beyond(x.0, b.0) > opts.agree_tol => Some((x, EndSource::Edge)),
-                // Short of it or agreeing: the face runs to its neighbour, the rest is shadow.
-                (_, Some(b), false) => Some((b, EndSource::BoundingPlane)),
-                (Some(x), None, false) => {
-                    let short = -beyond(x.0, info.design) > opts.agree_tol;
-                    let shadow = short && shadowed(index, idx, &frame, axis, x.0, info.design, s.extent[1 - axis]);
-                    (!shadow).then_some((x, EndSource::Edge))
+    let ctx = EndContext { s, frame: &frame, index, own: idx, surfaces, fits, opts, sigma_pt: fit.rms.max(0.5e-3) };
+    // Pass 1 finds the ends with the design's bands; pass 2 again with the bands mapped onto
+    // the built surface, since a face that grew or moved puts its end bands elsewhere (a wall
+    // 15 cm taller has no points in the design's top band and points above it).
+    let identity = [Affine1::IDENTITY; 2];
+    let first = ctx.ends(&model.ends[i], &pts2, &identity);
+    let map = [0, 1].map(|a| first.affine(a, &model.ends[i][a]));
+    let second = ctx.ends(&model.ends[i], &pts2, &map);
+    let map = [0, 1].map(|a| second.affine(a, &model.ends[i][a]));
+    let design_pts: Vec<Point2<f64>> = pts2.iter().map(|p| Point2::new(map[0].inverse(p.x), map[1].inverse(p.y))).collect();
+    let coverage = coverage(s, &design_pts, opts.spacing);
+    let Ends { built, unc, ends, .. } = second;
+    Some(Measurement { plane: fit.plane, points: fit.inliers, rms: fit.rms, offset, coverage, built, uncertainty: unc, ends })
+}
+
+/// A 1D affine map `x -> a + b·x` from design to built coordinates along one axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Affine1 {
+    a: f64,
+    b: f64,
+}
+
+impl Affine1 {
+    const IDENTITY: Affine1 = Affine1 { a: 0.0, b: 1.0 };
+
+    fn apply(&self, x: f64) -> f64 {
+        self.a + self.b * x
+    }
+
+    fn inverse(&self, y: f64) -> f64 {
+        (y - self.a) / self.b
+    }
+}
+
+/// The ends of both sides of one surface as found.
+#[derive(Debug, Clone, Copy)]
+struct Ends {
+    pos: [[Option<f64>; 2]; 2],
+    built: [Option<f64>; 2],
+    unc: [f64; 2],
+    ends: [[EndSource; 2]; 2],
+}
+
+impl Ends {
+    /// The design→built map along `axis`: both ends found gives the full map, one end a shift.
+    fn affine(&self, axis: usize, info: &[EndInfo; 2]) -> Affine1 {
+        let [d0, d1] = [info[0].design, info[1].design];
+        match self.pos[axis] {
+            [Some(b0), Some(b1)] if (d1 - d0).abs() > 1e-9 => {
+                let b = (b1 - b0) / (d1 - d0);
+                if b > 0.2 {
+                    Affine1 { a: b0 - b * d0, b }
+                } else {
+                    Affine1::IDENTITY
                 }
-                (None, None, false) => None,
-            };
-            match pick {
-                Some(((p, sg), src)) => {
-                    pos[e] = p;
-                    sig[e] = sg.max(sigma_pt / 4.0);
-                    ends[axis][e] = src;
-                }
-                None => ends[axis][e] = EndSource::Unobserved,
             }
-        }
-        if ends[axis].iter().all(|s| *s != EndSource::Unobserved) {
-            built[axis] = Some(pos[1] - pos[0]);
-            unc[axis] = 2.0 * (sig[0] * sig[0] + sig[1] * sig[1]).sqrt();
+            [Some(b0), None] => Affine1 { a: b0 - d0, b: 1.0 },
+            [None, Some(b1)] => Affine1 { a: b1 - d1, b: 1.0 },
+            _ => Affine1::IDENTITY,
         }
     }
-    Some(Measurement { plane: fit.plane, points: fit.inliers, rms: fit.rms, offset, coverage, built, uncertainty: unc, ends })
+}
+
+/// What finding the ends of one surface needs.
+struct EndContext<'a> {
+    s: &'a Surface,
+    frame: &'a crate::geom::PlaneFrame,
+    index: &'a CloudIndex<'a>,
+    own: &'a [u32],
+    surfaces: &'a [Surface],
+    fits: &'a [Option<PlaneFit>],
+    opts: &'a MeasureOptions,
+    sigma_pt: f64,
+}
+
+impl EndContext<'_> {
+    /// Finds every end, with the end bands of each side mapped by the other axis' map.
+    fn ends(&self, infos: &[[EndInfo; 2]; 2], pts2: &[Point2<f64>], map: &[Affine1; 2]) -> Ends {
+        let (s, opts) = (self.s, self.opts);
+        let mut out = Ends { pos: [[None; 2]; 2], built: [None; 2], unc: [0.0; 2], ends: [[EndSource::Unobserved; 2]; 2] };
+        for axis in 0..2 {
+            let other = 1 - axis;
+            let mut sig = [0.0; 2];
+            for e in 0..2 {
+                let info = &infos[axis][e];
+                let bands: Vec<(f64, f64)> = info.bands.iter().map(|&(lo, hi)| (map[other].apply(lo), map[other].apply(hi))).collect();
+                let across = [map[other].apply(s.extent[other][0]), map[other].apply(s.extent[other][1])];
+                let sign = if e == 1 { 1.0 } else { -1.0 };
+                let window = info.design + sign * (opts.search_margin - 2.0 * opts.spacing);
+                let edge = observed_edge(pts2, axis, e == 1, &bands, opts).filter(|x| sign * (x.0 - window) < 0.0);
+                let bound = bounding_position(s, self.frame, axis, info, self.surfaces, self.fits);
+                // Positive: the observed edge lies beyond (outward of) the other position.
+                let beyond = |x: f64, of: f64| sign * (x - of);
+                let pick = match (edge, bound, info.flush) {
+                    (_, Some(b), true) => Some((b, EndSource::BoundingPlane)),
+                    (_, None, true) => None,
+                    // Points running past the bounding plane: the design's neighbour is not
+                    // where this face ends any more (a moved partition); the points are the
+                    // evidence.
+                    (Some(x), Some(b), false) if beyond(x.0, b.0) > opts.agree_tol => Some((x, EndSource::Edge)),
+                    // Short of it or agreeing: the face runs to its neighbour, the rest is shadow.
+                    (_, Some(b), false) => Some((b, EndSource::BoundingPlane)),
+                    (Some(x), None, false) => {
+                        let short = -beyond(x.0, info.design) > opts.agree_tol;
+                        let shadow = short && shadowed(self.index, self.own, self.frame, axis, x.0, info.design, across);
+                        (!shadow).then_some((x, EndSource::Edge))
+                    }
+                    (None, None, false) => None,
+                };
+                if let Some(((p, sg), src)) = pick {
+                    out.pos[axis][e] = Some(p);
+                    sig[e] = sg.max(self.sigma_pt / 4.0);
+                    out.ends[axis][e] = src;
+                }
+            }
+            if let [Some(p0), Some(p1)] = out.pos[axis] {
+                out.built[axis] = Some(p1 - p0);
+                out.unc[axis] = 2.0 * (sig[0] * sig[0] + sig[1] * sig[1]).sqrt();
+            }
+        }
+        out
+    }
 }
 
 /// A coarse uniform grid over the cloud, for "what lies in front of this patch" queries.
@@ -564,14 +641,14 @@ fn coverage(s: &Surface, pts: &[Point2<f64>], spacing: f64) -> f64 {
 /// The end position from the points, with its standard uncertainty, when the end is observed:
 /// the band extremes agree near the farthest one in enough end bands. Occlusion only shortens a
 /// band, so the farthest agreeing bands are the edge and the others are shadows.
-fn observed_edge(pts: &[Point2<f64>], axis: usize, is_max: bool, info: &EndInfo, opts: &MeasureOptions) -> Option<(f64, f64)> {
-    if info.bands.is_empty() {
+fn observed_edge(pts: &[Point2<f64>], axis: usize, is_max: bool, bands: &[(f64, f64)], opts: &MeasureOptions) -> Option<(f64, f64)> {
+    if bands.is_empty() {
         return None;
     }
     let other = 1 - axis;
     let sign = if is_max { 1.0 } else { -1.0 };
-    let mut extremes: Vec<f64> = Vec::with_capacity(info.bands.len());
-    for &(lo, hi) in &info.bands {
+    let mut extremes: Vec<f64> = Vec::with_capacity(bands.len());
+    for &(lo, hi) in bands {
         // Second-farthest point: one stray point may not stretch a side.
         let mut best = [f64::NEG_INFINITY; 2];
         let mut count = 0usize;
@@ -594,7 +671,7 @@ fn observed_edge(pts: &[Point2<f64>], axis: usize, is_max: bool, info: &EndInfo,
     }
     let tol = opts.agree_tol.min(0.02).max(1.5 * opts.spacing);
     let agree: Vec<f64> = extremes.iter().copied().filter(|x| far - x <= tol).collect();
-    let needed = (info.bands.len() as f64 * 0.25).ceil().max(1.0) as usize;
+    let needed = (bands.len() as f64 * 0.25).ceil().max(1.0) as usize;
     if agree.len() < needed.min(2).max(1) || agree.len() < needed {
         return None;
     }

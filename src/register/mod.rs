@@ -152,6 +152,9 @@ pub fn register(
         let (fit, _) = inlier_stats(&mid_p, &mid_n, target, &tree, &t, &tight_gate);
         let support = surface_support(&mid_p, &mid_n, target, &tree, &t, &tight_gate);
         let key = (support, fit);
+        if std::env::var("PLUMB_DEBUG").is_ok() {
+            eprintln!("candidate yaw {:.3}° support {support} fit {fit:.4} t {:?}", t.rotation.euler_angles().2.to_degrees(), t.translation.vector.as_slice());
+        }
         if best.as_ref().is_none_or(|(bk, _)| key.0 > bk.0 || (key.0 == bk.0 && key.1 > bk.1 + 1e-12)) {
             best = Some((key, t));
         }

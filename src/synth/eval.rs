@@ -83,7 +83,10 @@ pub fn evaluate(report: &Report, truth: &Truth) -> Evaluation {
     if let Some(tt) = &truth.scan_to_design {
         let e = mat(&report.registration.transform) * mat(tt).try_inverse().unwrap_or_else(Matrix4::identity);
         let r = e.fixed_view::<3, 3>(0, 0);
-        rot = ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees();
+        // atan2 of the skew and symmetric parts: acos of the trace loses small angles to the
+        // report's rounding of the matrix entries.
+        let skew = nalgebra::Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) * 0.5;
+        rot = skew.norm().atan2((r.trace() - 1.0) / 2.0).to_degrees();
         let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
         for t in &truth.surfaces {
             for k in 0..3 {
