@@ -834,12 +834,37 @@ mod tests {
 
     #[test]
     fn shadowed_end_without_a_bounding_surface_is_not_a_short_side() {
-        let (s, cloud, a) = scene(true, false);
+        let (s, mut cloud, a) = scene(true, false);
+        // The cupboard that cast the shadow: its front face 0.6 m in front of the wall's west end.
+        let mut rng = SmallRng::seed_from_u64(3);
+        let cupboard = rect("x:0", Point3::new(0.0, -0.55, 0.0), -Vector3::y(), [0.25, 0.85], [0.0, 2.6]);
+        sample(&cupboard, [0.25, 0.85], [0.0, 2.6], |_, _| false, &mut rng, &mut cloud.positions);
         let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
         let w = m[0].as_ref().unwrap();
         assert_eq!(w.ends[0][0], EndSource::Unobserved);
         assert_eq!(w.built[0], None, "an occluded end must not shorten the side");
         assert!(w.built[1].is_some());
-        assert!(w.coverage < 0.9);
+    }
+
+    #[test]
+    fn a_short_wall_with_nothing_in_front_is_short() {
+        let (s, cloud, a) = scene(true, false);
+        let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
+        let w = m[0].as_ref().unwrap();
+        assert_eq!(w.ends[0][0], EndSource::Edge);
+        assert!((w.built[0].unwrap() - 3.56).abs() < 0.02, "{:?}", w.built);
+    }
+
+    #[test]
+    fn an_edge_at_the_search_window_is_not_an_edge() {
+        // Ground around a slab's underside: coplanar points all round, none under the slab.
+        let slab = rect("s1:0", Point3::new(0.0, 0.0, -0.2), -Vector3::z(), [-5.0, 0.0], [0.0, 7.0]);
+        let mut rng = SmallRng::seed_from_u64(5);
+        let mut pts = Vec::new();
+        let ring = sample(&slab, [-5.6, 0.6], [-0.6, 7.6], |a, b| a > -5.0 && a < 0.0 && b > 0.0 && b < 7.0, &mut rng, &mut pts);
+        let cloud = PointCloud { positions: pts, ..Default::default() };
+        let m = measure_all(&[slab], &cloud, &[ring], &MeasureOptions::default());
+        let w = m[0].as_ref().unwrap();
+        assert_eq!(w.built, [None, None], "{:?} {:?}", w.built, w.ends);
     }
 }

@@ -457,7 +457,43 @@ fn open_tiny(mp: &MultiPolygon<f64>) -> MultiPolygon<f64> {
         return mp.clone();
     }
     let shrunk = mp.buffer_with_style(BufferStyle::new(-D).line_join(LineJoin::Miter(0.1)));
-    shrunk.buffer_with_style(BufferStyle::new(D).line_join(LineJoin::Miter(0.1)))
+    let opened = shrunk.buffer_with_style(BufferStyle::new(D).line_join(LineJoin::Miter(0.1)));
+    // The offsets leave collinear and near-duplicate vertices at the corners: drop them.
+    MultiPolygon::new(
+        opened
+            .0
+            .into_iter()
+            .map(|p| {
+                let (ext, holes) = p.into_inner();
+                Polygon::new(drop_collinear(&ext), holes.iter().map(drop_collinear).collect())
+            })
+            .collect(),
+    )
+}
+
+/// The closed ring without vertices that lie within 0.1 µm of the line through their neighbours.
+fn drop_collinear(ring: &LineString<f64>) -> LineString<f64> {
+    let mut pts: Vec<Coord<f64>> = ring.0.clone();
+    if pts.len() > 1 && pts.first() == pts.last() {
+        pts.pop();
+    }
+    let mut changed = true;
+    while changed && pts.len() > 3 {
+        changed = false;
+        let n = pts.len();
+        for i in 0..n {
+            let (a, b, c) = (pts[(i + n - 1) % n], pts[i], pts[(i + 1) % n]);
+            let (ux, uy, vx, vy) = (b.x - a.x, b.y - a.y, c.x - a.x, c.y - a.y);
+            let len = (vx * vx + vy * vy).sqrt();
+            let off = if len > 0.0 { (ux * vy - uy * vx).abs() / len } else { (ux * ux + uy * uy).sqrt() };
+            if off < 1e-7 {
+                pts.remove(i);
+                changed = true;
+                break;
+            }
+        }
+    }
+    LineString::new(pts)
 }
 
 type Rect = [f64; 4];
