@@ -356,7 +356,12 @@ fn grow(
                 let gi = g as usize;
                 let same_group =
                     group.map_or(true, |gr| mesh.faces.get(gi).is_some_and(|f| f.group == gr));
-                if owner[gi] == u32::MAX && queued[gi] != id && faces[gi].is_some() && same_group {
+                if owner[gi] == u32::MAX
+                    && queued[gi] != id
+                    && faces[gi].is_some()
+                    && same_group
+                    && touch_along_segment(mesh, face, mesh.faces.get(gi), v)
+                {
                     queued[gi] = id;
                     queue.push_back(g);
                 }
@@ -370,6 +375,27 @@ fn grow(
         plane: Plane::from_point_normal(&(origin + acc.centroid()), normal),
         area: acc.sum_a,
     }
+}
+
+/// True when two faces sharing vertex `v` also share a piece of boundary through it: an edge
+/// from `v` of one runs the same way as an edge from `v` of the other. That is a shared edge,
+/// or the T-junction left where repair dropped a sliver; two coplanar faces that only touch at
+/// a corner (two beam undersides meeting at a column corner) stay apart, as they are apart in
+/// the building.
+fn touch_along_segment(mesh: &Mesh, a: &crate::mesh::Face, b: Option<&crate::mesh::Face>, v: u32) -> bool {
+    let Some(b) = b else { return false };
+    let dirs = |f: &crate::mesh::Face| -> Vec<Vector3<f64>> {
+        let n = f.vertices.len();
+        let Some(k) = f.vertices.iter().position(|&x| x == v) else { return Vec::new() };
+        let p = mesh.positions[v as usize];
+        [f.vertices[(k + 1) % n], f.vertices[(k + n - 1) % n]]
+            .iter()
+            .filter_map(|&w| mesh.positions.get(w as usize))
+            .filter_map(|q| (q - p).try_normalize(1e-12))
+            .collect()
+    };
+    let (da, db) = (dirs(a), dirs(b));
+    da.iter().any(|x| db.iter().any(|y| x.dot(y) > 1.0 - 1e-6))
 }
 
 /// Whether a face may join: close in angle to the region's mean normal and within the
