@@ -861,16 +861,14 @@ mod tests {
     }
 
     #[test]
-    fn sliver_bridge_merges_coplanar_tops_until_repaired() {
-        // A real (5e-5 m²) but 0.1 mm thin triangle facing up: coplanar with both tops.
+    fn sliver_touching_only_corners_does_not_bridge_coplanar_tops() {
+        // A real (5e-5 m²) but 0.1 mm thin triangle facing up, coplanar with both tops, touching
+        // each box only at a corner: adjacency needs shared boundary, so it bridges nothing, and
+        // repair drops it as a sliver.
         let m = two_boxes_with_bridge(p(1.5, -1e-4, 1.));
         let before = coplanar_regions(&m, &opts());
-        assert_eq!(before.len(), 11);
-        assert!(
-            (before[0].area - 2.0).abs() < 1e-3,
-            "tops merged: {}",
-            before[0].area
-        );
+        assert_eq!(before.len(), 12);
+        assert!(before.iter().all(|r| r.area < 1.0 + 1e-3), "tops must not merge");
         let (fixed, stats) = repair(&m, &RepairOptions::default());
         assert_eq!(stats.dropped_sliver, 1);
         let after = coplanar_regions(&fixed, &opts());
