@@ -19,7 +19,7 @@ fn main() {
     let zones = a.get(4).map(|s| s != "nozones").unwrap_or(true);
     let clean = a.get(5).is_some_and(|s| s == "clean");
     let dir = std::path::PathBuf::from(format!("/tmp/eval_{k}"));
-    let scan = if clean { ScanOptions::default() } else { ScanOptions { clutter: true, ground: true, seed: 7, target_points: std::env::var("PTS").ok().and_then(|s| s.parse().ok()).unwrap_or(1_200_000), ..ScanOptions::default() } };
+    let scan = if clean { ScanOptions::default() } else { ScanOptions { clutter: true, ground: true, seed: std::env::var("SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(7), target_points: std::env::var("PTS").ok().and_then(|s| s.parse().ok()).unwrap_or(1_200_000), ..ScanOptions::default() } };
     let files = write_case(&dir, &thesis_case(k), &pose, kind, &scan).unwrap();
     let mut opts = CheckOptions::new(&files.design, &files.scan);
     if zones {

@@ -236,6 +236,12 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
 
     let t = Instant::now();
     let assigned: Vec<Vec<u32>> = matching.per_surface.iter().map(|m| m.as_ref().map(|m| m.points.clone()).unwrap_or_default()).collect();
+    if let Ok(id) = std::env::var("PLUMB_DUMP_SURFACE") {
+        if let Some(k) = design.surfaces.iter().position(|s| s.id == id) {
+            let text: String = assigned[k].iter().map(|&i| { let p = registered.positions[i as usize]; format!("{:.4} {:.4} {:.4}\n", p.x, p.y, p.z) }).collect();
+            let _ = std::fs::write("/tmp/dump.xyz", text);
+        }
+    }
     let mopts = MeasureOptions { spacing: opts.voxel, search_margin: match_opts.footprint_margin, ..Default::default() };
     let measurements = measure::measure_all(&design.surfaces, &registered, &assigned, &mopts);
     timings.push(("measure", t.elapsed().as_secs_f64()));

@@ -271,8 +271,12 @@ fn direct_matches(feet: &[Footprint], cloud: &PointCloud, per_surface: &mut [Opt
         let n = f.s.frame.normal;
         // Where the rest of this element was found: a column built 0.5 m east takes its
         // narrow strips with it.
-        let d = moves.get(&f.s.element).copied().unwrap_or_else(Vector3::zeros);
+        let known = moves.get(&f.s.element).copied();
+        let d = known.unwrap_or_else(Vector3::zeros);
         let h0 = n.dot(&d);
+        // With the element located, its strip is within a few cm of where the element puts
+        // it; a wider window would reach the element's far face (a column's back, 0.3 m away).
+        let window = if known.is_some() { 0.1f64.min(opts.max_offset) } else { opts.max_offset };
         let slide = d - n.into_inner() * h0;
         // The 3D box over the footprint, extruded both ways by the offset search range.
         let mut lo = [f64::INFINITY; 3];
@@ -305,7 +309,7 @@ fn direct_matches(feet: &[Footprint], cloud: &PointCloud, per_surface: &mut [Opt
                             continue;
                         }
                         if let Some((_, h)) = f.locate(&(p - slide), MARGIN) {
-                            if (h - h0).abs() <= opts.max_offset {
+                            if (h - h0).abs() <= window {
                                 cand.push((id, h - h0));
                             }
                         }
@@ -330,7 +334,7 @@ fn direct_matches(feet: &[Footprint], cloud: &PointCloud, per_surface: &mut [Opt
         let local_max = |b: usize| score(b) >= score(b.saturating_sub(1)) && score(b) >= score((b + 1).min(nb - 1));
         if std::env::var("PLUMB_DEBUG").is_ok() {
             let peaks: Vec<(f64, usize)> = (0..nb).filter(|&b| local_max(b) && score(b) > 5).map(|b| (centre(b), score(b))).collect();
-            eprintln!("direct {} cand {} need {} peaks {:?}", f.s.id, cand.len(), need, peaks);
+            eprintln!("direct {} cand {} need {} h0 {h0:.3} known {} window {window} peaks {:?}", f.s.id, cand.len(), need, known.is_some(), peaks);
         }
         let Some(best) = (0..nb)
             .filter(|&b| score(b) >= need && local_max(b))

@@ -104,6 +104,26 @@ pub fn fit_plane(points: &[Point3<f64>], orient: &UnitVector3<f64>) -> Option<Pl
     Some(fit)
 }
 
+/// A plane with a given normal through the robust centre of the points (median offset, then
+/// the mean of the points within three robust sigmas of it).
+pub fn fixed_normal_fit(points: &[Point3<f64>], normal: UnitVector3<f64>) -> Option<PlaneFit> {
+    if points.len() < 3 {
+        return None;
+    }
+    let mut h: Vec<f64> = points.iter().map(|p| normal.dot(&p.coords)).collect();
+    h.sort_by(f64::total_cmp);
+    let med = h[h.len() / 2];
+    let mut dev: Vec<f64> = h.iter().map(|x| (x - med).abs()).collect();
+    dev.sort_by(f64::total_cmp);
+    let cut = (3.0 * 1.4826 * dev[dev.len() / 2]).max(0.002);
+    let keep: Vec<&Point3<f64>> = points.iter().filter(|p| (normal.dot(&p.coords) - med).abs() <= cut).collect();
+    let n = keep.len().max(1) as f64;
+    let c = keep.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / n;
+    let plane = Plane::from_point_normal(&Point3::from(c), normal);
+    let rms = (keep.iter().map(|p| plane.signed_distance(p).powi(2)).sum::<f64>() / n).sqrt();
+    Some(PlaneFit { plane, centroid: Point3::from(c), rms, inliers: keep.len() })
+}
+
 fn pca_plane(points: &[Point3<f64>], orient: &UnitVector3<f64>) -> Option<PlaneFit> {
     if points.len() < 3 {
         return None;
@@ -340,9 +360,12 @@ pub fn fit_planes(surfaces: &[Surface], cloud: &PointCloud, assigned: &[Vec<u32>
                 return None;
             }
             let pts: Vec<Point3<f64>> = idx.iter().filter_map(|&i| cloud.positions.get(i as usize).copied()).collect();
-            let fit = fit_plane(&pts, &s.frame.normal)?;
-            // A fit tilted far from the design is another surface's points, not this one.
-            (fit.plane.normal.dot(&s.frame.normal) > 20f64.to_radians().cos()).then_some(fit)
+            match fit_plane(&pts, &s.frame.normal) {
+                Some(fit) if fit.plane.normal.dot(&s.frame.normal) > 20f64.to_radians().cos() => Some(fit),
+                // A narrow strip's points (a few spacings wide, crease points included) do
+                // not fix a tilt: keep the design direction and find the offset robustly.
+                _ => fixed_normal_fit(&pts, s.frame.normal),
+            }
         })
         .collect()
 }
@@ -384,8 +407,13 @@ fn measure_one(
     let u = UnitVector3::new_normalize(s.frame.u.into_inner() - nb.into_inner() * s.frame.u.dot(&nb));
     let v = UnitVector3::new_normalize(nb.cross(&u) * nb.cross(&u).dot(&s.frame.v).signum());
     let frame = crate::geom::PlaneFrame { origin, u, v, normal: nb };
+    // Edge points: on the fitted plane, and not crease points whose normals lean towards the
+    // neighbouring face (they sit on this plane's extension, e.g. the wall face below a window
+    // jamb, and would stretch the jamb past the sill).
+    let have_normals = cloud.normals.len() == cloud.len();
     let pts2: Vec<Point2<f64>> = idx
         .iter()
+        .filter(|&&k| !have_normals || cloud.normals.get(k as usize).is_some_and(|n| n.dot(&nb).abs() >= 45f64.to_radians().cos()))
         .filter_map(|&k| cloud.positions.get(k as usize))
         .filter(|p| fit.plane.signed_distance(p).abs() <= (4.0 * fit.rms).max(0.01))
         .map(|p| frame.to_2d(p))
@@ -476,8 +504,15 @@ impl EndContext<'_> {
             let mut sig = [0.0; 2];
             for e in 0..2 {
                 let info = &infos[axis][e];
-                let bands: Vec<(f64, f64)> = info.bands.iter().map(|&(lo, hi)| (map[other].apply(lo), map[other].apply(hi))).collect();
                 let across = [map[other].apply(s.extent[other][0]), map[other].apply(s.extent[other][1])];
+                // Keep clear of the perpendicular ends, where the neighbouring faces' points are.
+                let inset = (1.5 * opts.spacing).min(0.2 * (across[1] - across[0]).abs());
+                let bands: Vec<(f64, f64)> = info
+                    .bands
+                    .iter()
+                    .map(|&(lo, hi)| (map[other].apply(lo).max(across[0] + inset), map[other].apply(hi).min(across[1] - inset)))
+                    .filter(|(lo, hi)| hi > lo)
+                    .collect();
                 let sign = if e == 1 { 1.0 } else { -1.0 };
                 let window = info.design + sign * (opts.search_margin - 2.0 * opts.spacing);
                 let edge = observed_edge(pts2, axis, e == 1, &bands, opts).filter(|x| sign * (x.0 - window) < 0.0);
