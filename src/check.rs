@@ -39,7 +39,10 @@ impl CheckOptions {
             design: design.into(),
             scan: scan.into(),
             zones: None,
-            rules: Rules::preset("greek-nok").unwrap_or(Rules { name: "greek-nok".into(), tolerance: judge::Tolerance::GREEK_NOK }),
+            rules: Rules::preset("greek-nok").unwrap_or(Rules {
+                name: "greek-nok".into(),
+                tolerance: judge::Tolerance::GREEK_NOK,
+            }),
             voxel: 0.02,
         }
     }
@@ -69,7 +72,10 @@ pub fn prepare_design(path: &Path, zones_path: Option<&Path>) -> Result<Prepared
     let design = read_design(path)?;
     let mut surfaces = crate::design::surfaces::visible_surfaces(&design, &Default::default());
     if surfaces.is_empty() {
-        return Err(Error::unusable(path, "the design has no visible planar surfaces"));
+        return Err(Error::unusable(
+            path,
+            "the design has no visible planar surfaces",
+        ));
     }
     let zone_list = match zones_path {
         Some(z) => {
@@ -84,7 +90,11 @@ pub fn prepare_design(path: &Path, zones_path: Option<&Path>) -> Result<Prepared
 
 /// Reads a design file into elements (OBJ groups), after repairing each element's mesh.
 pub fn read_design(path: &Path) -> Result<Design> {
-    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default();
     match ext.as_str() {
         "obj" => {
             let read = read::obj::read_obj(path)?;
@@ -94,12 +104,22 @@ pub fn read_design(path: &Path) -> Result<Design> {
             let (mesh, _) = crate::repair::repair(&read.mesh, &Default::default());
             let design = Design::from_mesh(&mesh);
             if design.elements.is_empty() {
-                return Err(Error::input(path, None, "the design has no elements with faces"));
+                return Err(Error::input(
+                    path,
+                    None,
+                    "the design has no elements with faces",
+                ));
             }
             Ok(design)
         }
-        "ifc" => Err(Error::format(path, "IFC designs are not supported yet; export the model to OBJ with one group per element")),
-        _ => Err(Error::format(path, "design must be .obj (one group per element) or .ifc")),
+        "ifc" => Err(Error::format(
+            path,
+            "IFC designs are not supported yet; export the model to OBJ with one group per element",
+        )),
+        _ => Err(Error::format(
+            path,
+            "design must be .obj (one group per element) or .ifc",
+        )),
     }
 }
 
@@ -151,12 +171,22 @@ pub fn voxelise_scan(path: &Path, voxel: f64, progress: &dyn Progress) -> Result
     if points_read == 0 {
         return Err(Error::unusable(path, "the scan has no points"));
     }
-    Ok(VoxelisedScan { cloud: grid.finish(), points_read, mesh_repair })
+    Ok(VoxelisedScan {
+        cloud: grid.finish(),
+        points_read,
+        mesh_repair,
+    })
 }
 
 /// Samples a mesh's triangles on a regular barycentric lattice at `spacing`, chunk by chunk:
 /// deterministic, and dense enough that every voxel on the surface is hit.
-fn for_mesh_samples(mesh: &Mesh, spacing: f64, chunk_len: usize, chunk: &mut PointChunk, mut emit: impl FnMut(&PointChunk)) {
+fn for_mesh_samples(
+    mesh: &Mesh,
+    spacing: f64,
+    chunk_len: usize,
+    chunk: &mut PointChunk,
+    mut emit: impl FnMut(&PointChunk),
+) {
     chunk.clear();
     let tri = mesh.triangulated();
     for f in &tri.faces {
@@ -183,7 +213,10 @@ fn for_mesh_samples(mesh: &Mesh, spacing: f64, chunk_len: usize, chunk: &mut Poi
 /// Runs the whole check (no files written; see [`write_outputs`]).
 pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcome> {
     if !(opts.voxel > 0.0 && opts.voxel <= 0.5) {
-        return Err(Error::Usage(format!("--voxel must be in (0, 0.5] m, got {}", opts.voxel)));
+        return Err(Error::Usage(format!(
+            "--voxel must be in (0, 0.5] m, got {}",
+            opts.voxel
+        )));
     }
     let mut timings = Vec::new();
     let t0 = Instant::now();
@@ -191,10 +224,13 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
     let (design, scan) = std::thread::scope(|s| {
         let d = s.spawn(|| {
             let t = Instant::now();
-            prepare_design(&opts.design, opts.zones.as_deref()).map(|d| (d, t.elapsed().as_secs_f64()))
+            prepare_design(&opts.design, opts.zones.as_deref())
+                .map(|d| (d, t.elapsed().as_secs_f64()))
         });
         let scan = voxelise_scan(&opts.scan, opts.voxel, progress);
-        let design = d.join().unwrap_or_else(|_| Err(Error::Usage("design preparation failed".into())));
+        let design = d
+            .join()
+            .unwrap_or_else(|_| Err(Error::Usage("design preparation failed".into())));
         (design, scan)
     });
     let (design, t_design) = design?;
@@ -204,17 +240,29 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
 
     let t = Instant::now();
     progress.start("clean", Some(scan.cloud.len() as u64));
-    let (cloud, clean_stats) = crate::clean::clean(scan.cloud, &crate::clean::CleanOptions { voxel: opts.voxel, ..Default::default() });
+    let (cloud, clean_stats) = crate::clean::clean(
+        scan.cloud,
+        &crate::clean::CleanOptions {
+            voxel: opts.voxel,
+            ..Default::default()
+        },
+    );
     progress.finish("clean");
     if cloud.len() < 100 {
-        return Err(Error::unusable(&opts.scan, format!("only {} usable points after cleaning", cloud.len())));
+        return Err(Error::unusable(
+            &opts.scan,
+            format!("only {} usable points after cleaning", cloud.len()),
+        ));
     }
     timings.push(("clean", t.elapsed().as_secs_f64()));
 
     let t = Instant::now();
     progress.start("register", None);
     let target = crate::register::sample_surfaces(&design.surfaces, 0.02);
-    let ropts = crate::register::RegisterOptions { scan_path: opts.scan.clone(), ..Default::default() };
+    let ropts = crate::register::RegisterOptions {
+        scan_path: opts.scan.clone(),
+        ..Default::default()
+    };
     let reg = crate::register::register(&cloud, &target, &ropts)?;
     progress.finish("register");
     timings.push(("register", t.elapsed().as_secs_f64()));
@@ -225,24 +273,33 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
 
     let t = Instant::now();
     progress.start("segment", Some(registered.len() as u64));
-    let regions = crate::segment::cloud::grow_regions(&registered, &crate::segment::cloud::RegionOptions { radius: 2.5 * opts.voxel, ..Default::default() });
+    let regions = crate::segment::cloud::grow_regions(
+        &registered,
+        &crate::segment::cloud::RegionOptions {
+            radius: 2.5 * opts.voxel,
+            ..Default::default()
+        },
+    );
     progress.finish("segment");
     timings.push(("segment", t.elapsed().as_secs_f64()));
 
     let t = Instant::now();
     let match_opts = crate::matching::MatchOptions::default();
-    let matching = crate::matching::match_surfaces(&design.surfaces, &registered, &regions, &match_opts);
+    let matching =
+        crate::matching::match_surfaces(&design.surfaces, &registered, &regions, &match_opts);
     timings.push(("match", t.elapsed().as_secs_f64()));
 
     let t = Instant::now();
-    let assigned: Vec<Vec<u32>> = matching.per_surface.iter().map(|m| m.as_ref().map(|m| m.points.clone()).unwrap_or_default()).collect();
-    if let Ok(id) = std::env::var("PLUMB_DUMP_SURFACE") {
-        if let Some(k) = design.surfaces.iter().position(|s| s.id == id) {
-            let text: String = assigned[k].iter().map(|&i| { let p = registered.positions[i as usize]; format!("{:.4} {:.4} {:.4}\n", p.x, p.y, p.z) }).collect();
-            let _ = std::fs::write("/tmp/dump.xyz", text);
-        }
-    }
-    let mopts = MeasureOptions { spacing: opts.voxel, search_margin: match_opts.footprint_margin, ..Default::default() };
+    let assigned: Vec<Vec<u32>> = matching
+        .per_surface
+        .iter()
+        .map(|m| m.as_ref().map(|m| m.points.clone()).unwrap_or_default())
+        .collect();
+    let mopts = MeasureOptions {
+        spacing: opts.voxel,
+        search_margin: match_opts.footprint_margin,
+        ..Default::default()
+    };
     let measurements = measure::measure_all(&design.surfaces, &registered, &assigned, &mopts);
     timings.push(("measure", t.elapsed().as_secs_f64()));
 
@@ -251,13 +308,30 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         .iter()
         .zip(&matching.per_surface)
         .zip(&measurements)
-        .map(|((s, m), meas)| judge_surface(&design.design, s, m.as_ref(), meas.as_ref(), &opts.rules, &mopts))
+        .map(|((s, m), meas)| {
+            judge_surface(
+                &design.design,
+                s,
+                m.as_ref(),
+                meas.as_ref(),
+                &opts.rules,
+                &mopts,
+            )
+        })
         .collect();
     let summary = Summary::from_surfaces(&surfaces, matching.unmatched_regions.len());
     let report = Report {
         schema: report::SCHEMA,
-        design: report::DesignInfo { path: opts.design.display().to_string(), elements: design.design.elements.len(), surfaces: design.surfaces.len() },
-        scan: report::ScanInfo { path: opts.scan.display().to_string(), points_read: scan.points_read, points_used: registered.len() as u64 },
+        design: report::DesignInfo {
+            path: opts.design.display().to_string(),
+            elements: design.design.elements.len(),
+            surfaces: design.surfaces.len(),
+        },
+        scan: report::ScanInfo {
+            path: opts.scan.display().to_string(),
+            points_read: scan.points_read,
+            points_used: registered.len() as u64,
+        },
         registration: report::RegistrationInfo {
             transform: iso_to_rows(&reg.transform).map(|r| r.map(report::r6)),
             rmse_m: report::r6(reg.rmse_m),
@@ -266,7 +340,11 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         },
         surfaces,
         summary,
-        rules: report::RulesInfo { name: opts.rules.name.clone(), abs_m: opts.rules.tolerance.abs_m, rel_pct: opts.rules.tolerance.rel * 100.0 },
+        rules: report::RulesInfo {
+            name: opts.rules.name.clone(),
+            abs_m: opts.rules.tolerance.abs_m,
+            rel_pct: opts.rules.tolerance.rel * 100.0,
+        },
         processing: ProcessingInfo {
             voxel_m: opts.voxel,
             outliers_removed: clean_stats.removed_outliers as u64,
@@ -309,7 +387,11 @@ fn judge_surface(
     let design_dims = s.dims();
     r.built_dims_m = Some(meas.built.map(|b| b.map(report::r6)));
     r.delta_m = Some([0, 1].map(|k| meas.built[k].map(|b| report::r6(b - design_dims[k]))));
-    r.delta_pct = Some([0, 1].map(|k| meas.built[k].filter(|_| design_dims[k] > 0.0).map(|b| report::r6((b - design_dims[k]) / design_dims[k] * 100.0))));
+    r.delta_pct = Some([0, 1].map(|k| {
+        meas.built[k]
+            .filter(|_| design_dims[k] > 0.0)
+            .map(|b| report::r6((b - design_dims[k]) / design_dims[k] * 100.0))
+    }));
     r.uncertainty_m = Some(meas.uncertainty.map(report::r6));
     r.ends = Some(meas.ends);
     if meas.coverage < mopts.min_coverage || meas.built.iter().all(Option::is_none) {
@@ -319,7 +401,11 @@ fn judge_surface(
     let sides: Vec<judge::SideJudgement> = (0..2)
         .map(|k| match meas.built[k] {
             Some(b) => judge::judge_side(&rules.tolerance, design_dims[k], b, meas.uncertainty[k]),
-            None => judge::SideJudgement { verdict: Verdict::Undecidable, foul: 0, foul_raw: 0 },
+            None => judge::SideJudgement {
+                verdict: Verdict::Undecidable,
+                foul: 0,
+                foul_raw: 0,
+            },
         })
         .collect();
     let j = judge::combine(&sides);

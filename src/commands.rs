@@ -21,7 +21,11 @@ struct SurfacesJson {
 
 /// The text `plumb surfaces` prints: the design's visible surfaces (a design with groups) or a
 /// group-less mesh's coplanar regions after repair; JSON or a table.
-pub fn surfaces_listing(design_path: &Path, zones_path: Option<&Path>, json: bool) -> Result<String> {
+pub fn surfaces_listing(
+    design_path: &Path,
+    zones_path: Option<&Path>,
+    json: bool,
+) -> Result<String> {
     let read = read::read_mesh(design_path)?;
     if read.mesh.faces.is_empty() {
         return Err(Error::input(design_path, None, "the mesh has no faces"));
@@ -45,16 +49,32 @@ pub fn surfaces_listing(design_path: &Path, zones_path: Option<&Path>, json: boo
         }
         (design, surfaces)
     };
-    let sides: Vec<report::DesignSide> = surfaces.iter().map(|s| report::design_side(&design, s)).collect();
+    let sides: Vec<report::DesignSide> = surfaces
+        .iter()
+        .map(|s| report::design_side(&design, s))
+        .collect();
     if json {
-        let doc = SurfacesJson { elements: surfaces::element_summary(&design), surfaces: sides };
-        let mut text = serde_json::to_string_pretty(&doc).map_err(|e| Error::Usage(format!("cannot serialise: {e}")))?;
+        let doc = SurfacesJson {
+            elements: surfaces::element_summary(&design),
+            surfaces: sides,
+        };
+        let mut text = serde_json::to_string_pretty(&doc)
+            .map_err(|e| Error::Usage(format!("cannot serialise: {e}")))?;
         text.push('\n');
         return Ok(text);
     }
     let mut out = String::new();
-    let _ = writeln!(out, "{} elements, {} surfaces", design.elements.len(), sides.len());
-    let _ = writeln!(out, "{:<12} {:<10} {:<9} {:>9} {:>9} {:>9}  normal", "id", "element", "zone", "area_m2", "dim_u_m", "dim_v_m");
+    let _ = writeln!(
+        out,
+        "{} elements, {} surfaces",
+        design.elements.len(),
+        sides.len()
+    );
+    let _ = writeln!(
+        out,
+        "{:<12} {:<10} {:<9} {:>9} {:>9} {:>9}  normal",
+        "id", "element", "zone", "area_m2", "dim_u_m", "dim_v_m"
+    );
     for s in &sides {
         let zone = s.zone.as_deref().unwrap_or("-");
         let [nx, ny, nz] = s.normal;
@@ -70,16 +90,29 @@ pub fn surfaces_listing(design_path: &Path, zones_path: Option<&Path>, json: boo
 /// `plumb repair IN OUT`: repairs a mesh file and writes it (format by extension); returns the
 /// summary of what changed, by cause.
 pub fn repair_file(input: &Path, output: &Path, weld_tol: f64, min_area: f64) -> Result<String> {
-    if !(weld_tol >= 0.0 && weld_tol.is_finite()) || !(min_area >= 0.0 && min_area.is_finite()) {
-        return Err(Error::Usage("--weld-tol and --min-area must be finite and not negative".into()));
+    if !(weld_tol >= 0.0 && weld_tol.is_finite() && min_area >= 0.0 && min_area.is_finite()) {
+        return Err(Error::Usage(
+            "--weld-tol and --min-area must be finite and not negative".into(),
+        ));
     }
     if same_file(input, output) {
-        return Err(Error::Usage(format!("{}: refusing to overwrite the input; name another output", output.display())));
+        return Err(Error::Usage(format!(
+            "{}: refusing to overwrite the input; name another output",
+            output.display()
+        )));
     }
     let read = read::read_mesh(input)?;
-    let opts = RepairOptions { weld_tol, min_area, ..RepairOptions::default() };
+    let opts = RepairOptions {
+        weld_tol,
+        min_area,
+        ..RepairOptions::default()
+    };
     let (mesh, stats) = repair::repair(&read.mesh, &opts);
-    let ext = output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
+    let ext = output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default();
     match ext.as_str() {
         "obj" => crate::write::obj::write_obj(output, &mesh)?,
         "ply" => crate::write::ply::write_ply_mesh(output, &mesh, None)?,
@@ -124,7 +157,9 @@ pub fn run_demo(out: &Path, case: u8, progress: &dyn Progress) -> Result<Demo> {
     check::write_outputs(&out.join("report"), &outcome.report)?;
     let t = &files.truth;
     let s = &outcome.report.summary;
-    let agree = t.compliant == s.compliant && t.exterior_out_of_limits == s.exterior_out_of_limits && t.interior_out_of_limits == s.interior_out_of_limits;
+    let agree = t.compliant == s.compliant
+        && t.exterior_out_of_limits == s.exterior_out_of_limits
+        && t.interior_out_of_limits == s.interior_out_of_limits;
     let truth_line = format!(
         "truth (generator): {} out of limits ({} exterior, {} interior), compliant {} -> plumb {}",
         t.exterior_out_of_limits + t.interior_out_of_limits,
@@ -133,5 +168,9 @@ pub fn run_demo(out: &Path, case: u8, progress: &dyn Progress) -> Result<Demo> {
         t.compliant,
         if agree { "agrees" } else { "DISAGREES" }
     );
-    Ok(Demo { outcome, truth_line, inputs: vec![files.design, files.zones, files.scan] })
+    Ok(Demo {
+        outcome,
+        truth_line,
+        inputs: vec![files.design, files.zones, files.scan],
+    })
 }

@@ -18,7 +18,10 @@ pub struct Tolerance {
 
 impl Tolerance {
     /// The `greek-nok` preset (Greek building regulation, as used by the 2015 thesis): 10 cm and 2 %.
-    pub const GREEK_NOK: Tolerance = Tolerance { abs_m: 0.10, rel: 0.02 };
+    pub const GREEK_NOK: Tolerance = Tolerance {
+        abs_m: 0.10,
+        rel: 0.02,
+    };
 
     /// The two limits for a side of this design length, in metres.
     pub fn limits(&self, design_m: f64) -> [f64; 2] {
@@ -39,7 +42,10 @@ impl Rules {
     /// Looks up a preset by name.
     pub fn preset(name: &str) -> Option<Rules> {
         match name {
-            "greek-nok" => Some(Rules { name: name.to_string(), tolerance: Tolerance::GREEK_NOK }),
+            "greek-nok" => Some(Rules {
+                name: name.to_string(),
+                tolerance: Tolerance::GREEK_NOK,
+            }),
             _ => None,
         }
     }
@@ -88,16 +94,27 @@ pub fn judge_side(tol: &Tolerance, design_m: f64, built_m: f64, u_m: f64) -> Sid
     } else {
         Verdict::Undecidable
     };
-    SideJudgement { verdict, foul, foul_raw }
+    SideJudgement {
+        verdict,
+        foul,
+        foul_raw,
+    }
 }
 
 /// Combines side judgements into the surface's: the worst verdict, the largest foul.
 pub fn combine(sides: &[SideJudgement]) -> SideJudgement {
-    sides.iter().fold(SideJudgement { verdict: Verdict::Ok, foul: 0, foul_raw: 0 }, |a, s| SideJudgement {
-        verdict: a.verdict.max(s.verdict),
-        foul: a.foul.max(s.foul),
-        foul_raw: a.foul_raw.max(s.foul_raw),
-    })
+    sides.iter().fold(
+        SideJudgement {
+            verdict: Verdict::Ok,
+            foul: 0,
+            foul_raw: 0,
+        },
+        |a, s| SideJudgement {
+            verdict: a.verdict.max(s.verdict),
+            foul: a.foul.max(s.foul),
+            foul_raw: a.foul_raw.max(s.foul_raw),
+        },
+    )
 }
 
 #[cfg(test)]
@@ -133,15 +150,24 @@ mod tests {
     #[test]
     fn surface_takes_the_worst_side() {
         let t = Tolerance::GREEK_NOK;
-        let s = combine(&[judge_side(&t, 5.0, 5.01, 0.004), judge_side(&t, 3.0, 3.2, 0.004)]);
+        let s = combine(&[
+            judge_side(&t, 5.0, 5.01, 0.004),
+            judge_side(&t, 3.0, 3.2, 0.004),
+        ]);
         assert_eq!((s.verdict, s.foul), (Verdict::OutOfLimits, 2));
-        let s = combine(&[judge_side(&t, 5.0, 5.01, 0.004), judge_side(&t, 3.0, 3.059, 0.004)]);
+        let s = combine(&[
+            judge_side(&t, 5.0, 5.01, 0.004),
+            judge_side(&t, 3.0, 3.059, 0.004),
+        ]);
         assert_eq!(s.verdict, Verdict::Undecidable);
     }
 
     #[test]
     fn presets_resolve() {
-        assert_eq!(Rules::preset("greek-nok").map(|r| r.tolerance), Some(Tolerance::GREEK_NOK));
+        assert_eq!(
+            Rules::preset("greek-nok").map(|r| r.tolerance),
+            Some(Tolerance::GREEK_NOK)
+        );
         assert!(Rules::preset("nope").is_none());
     }
 }

@@ -13,7 +13,11 @@ use std::process::ExitCode;
 use std::sync::Mutex;
 
 #[derive(Parser)]
-#[command(name = "plumb", version, about = "Checks an as-built scan against its as-designed BIM")]
+#[command(
+    name = "plumb",
+    version,
+    about = "Checks an as-built scan against its as-designed BIM"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -100,7 +104,16 @@ fn main() -> ExitCode {
 
 fn run(cmd: Cmd) -> anyhow::Result<u8> {
     match cmd {
-        Cmd::Check { design, scan, out, zones, rules, voxel, no_progress, threads } => {
+        Cmd::Check {
+            design,
+            scan,
+            out,
+            zones,
+            rules,
+            voxel,
+            no_progress,
+            threads,
+        } => {
             set_threads(threads)?;
             let mut opts = CheckOptions::new(design, scan);
             opts.zones = zones;
@@ -111,19 +124,36 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             check::write_outputs(&out, &outcome.report)?;
             drop(bars);
             print_summary(&outcome, &out);
-            Ok(if outcome.report.summary.compliant { 0 } else { 1 })
+            Ok(if outcome.report.summary.compliant {
+                0
+            } else {
+                1
+            })
         }
-        Cmd::Surfaces { design, zones, json } => {
+        Cmd::Surfaces {
+            design,
+            zones,
+            json,
+        } => {
             let text = plumb::commands::surfaces_listing(&design, zones.as_deref(), json)?;
             print!("{text}");
             Ok(0)
         }
-        Cmd::Repair { input, output, weld_tol, min_area } => {
+        Cmd::Repair {
+            input,
+            output,
+            weld_tol,
+            min_area,
+        } => {
             let summary = plumb::commands::repair_file(&input, &output, weld_tol, min_area)?;
             println!("{summary}");
             Ok(0)
         }
-        Cmd::Demo { out, case, no_progress } => {
+        Cmd::Demo {
+            out,
+            case,
+            no_progress,
+        } => {
             let bars = Bars::new(no_progress);
             let demo = plumb::commands::run_demo(&out, case, bars.as_progress())?;
             drop(bars);
@@ -139,13 +169,20 @@ fn set_threads(threads: Option<usize>) -> anyhow::Result<()> {
         if n == 0 {
             anyhow::bail!("--threads must be at least 1");
         }
-        rayon::ThreadPoolBuilder::new().num_threads(n).build_global()?;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()?;
     }
     Ok(())
 }
 
 fn resolve_rules(name: &str) -> anyhow::Result<Rules> {
-    Rules::preset(name).ok_or_else(|| anyhow::anyhow!("unknown rules '{name}': presets are {}", Rules::preset_names().join(", ")))
+    Rules::preset(name).ok_or_else(|| {
+        anyhow::anyhow!(
+            "unknown rules '{name}': presets are {}",
+            Rules::preset_names().join(", ")
+        )
+    })
 }
 
 fn print_summary(o: &check::CheckOutcome, out: &std::path::Path) {
@@ -161,9 +198,20 @@ fn print_summary(o: &check::CheckOutcome, out: &std::path::Path) {
         "surfaces: {} in design, {} matched, {} out of limits ({} exterior, {} interior), {} undecidable, {} not found, {} insufficient coverage",
         s.surfaces, s.matched, s.out_of_limits, s.exterior_out_of_limits, s.interior_out_of_limits, s.undecidable, s.not_found, s.insufficient_coverage
     );
-    let times: Vec<String> = o.timings.iter().map(|(n, t)| format!("{n} {t:.2}s")).collect();
+    let times: Vec<String> = o
+        .timings
+        .iter()
+        .map(|(n, t)| format!("{n} {t:.2}s"))
+        .collect();
     println!("stages: {}", times.join(", "));
-    println!("verdict: {}", if s.compliant { "COMPLIANT" } else { "OUT OF LIMITS" });
+    println!(
+        "verdict: {}",
+        if s.compliant {
+            "COMPLIANT"
+        } else {
+            "OUT OF LIMITS"
+        }
+    );
     println!("report: {}", out.join("report.json").display());
 }
 
@@ -177,7 +225,10 @@ impl Bars {
     fn new(no_progress: bool) -> Self {
         let show = !no_progress && std::io::stderr().is_terminal();
         let multi = show.then(|| MultiProgress::with_draw_target(ProgressDrawTarget::stderr()));
-        Bars { multi, bars: Mutex::new(HashMap::new()) }
+        Bars {
+            multi,
+            bars: Mutex::new(HashMap::new()),
+        }
     }
 
     fn as_progress(&self) -> &dyn Progress {
@@ -194,12 +245,15 @@ impl Progress for Bars {
         let Some(multi) = &self.multi else { return };
         let bar = match total {
             Some(t) => ProgressBar::new(t).with_style(
-                ProgressStyle::with_template("{prefix:>9} [{bar:30}] {human_pos}/{human_len} {per_sec} eta {eta}")
-                    .unwrap_or_else(|_| ProgressStyle::default_bar())
-                    .progress_chars("=> "),
+                ProgressStyle::with_template(
+                    "{prefix:>9} [{bar:30}] {human_pos}/{human_len} {per_sec} eta {eta}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
             ),
             None => ProgressBar::new_spinner().with_style(
-                ProgressStyle::with_template("{prefix:>9} {spinner} {human_pos} {per_sec}").unwrap_or_else(|_| ProgressStyle::default_spinner()),
+                ProgressStyle::with_template("{prefix:>9} {spinner} {human_pos} {per_sec}")
+                    .unwrap_or_else(|_| ProgressStyle::default_spinner()),
             ),
         };
         let bar = multi.add(bar.with_prefix(stage.to_string()));

@@ -17,8 +17,8 @@
 use crate::cloud::PointCloud;
 use crate::design::Surface;
 use crate::geom::{Point2, Point3, Vector3};
-use nalgebra::Matrix3;
 use crate::segment::cloud::Region;
+use nalgebra::Matrix3;
 use std::collections::HashMap;
 
 /// Parameters of [`match_surfaces`].
@@ -239,7 +239,12 @@ pub fn match_surfaces(
 /// unmatched, the points over its footprint whose normals are not perpendicular to it are
 /// histogrammed by height above the design plane; the strongest peak within `max_offset` is
 /// the built face, and the points within 2 cm of it are its match.
-fn direct_matches(feet: &[Footprint], cloud: &PointCloud, per_surface: &mut [Option<SurfaceMatch>], opts: &MatchOptions) {
+fn direct_matches(
+    feet: &[Footprint],
+    cloud: &PointCloud,
+    per_surface: &mut [Option<SurfaceMatch>],
+    opts: &MatchOptions,
+) {
     const CELL: f64 = 0.25;
     const MARGIN: f64 = 0.02;
     const BIN: f64 = 0.01;
@@ -271,12 +276,19 @@ fn direct_matches(feet: &[Footprint], cloud: &PointCloud, per_surface: &mut [Opt
         let n = f.s.frame.normal;
         // Where the rest of this element was found: a column built 0.5 m east takes its
         // narrow strips with it.
-        let known = moves.get(&f.s.element).copied();
-        let d = known.unwrap_or_else(Vector3::zeros);
-        let h0 = n.dot(&d);
+        // Known along this face's normal only when the element's matched faces pin that
+        // direction (a column seen only on its east and west faces says nothing of its y).
+        let mv = moves.get(&f.s.element);
+        let d = mv.map_or_else(Vector3::zeros, |m| m.0);
+        let known = mv.filter(|m| (n.into_inner().transpose() * m.1 * n.into_inner())[0] > 0.05);
+        let h0 = if known.is_some() { n.dot(&d) } else { 0.0 };
         // With the element located, its strip is within a few cm of where the element puts
         // it; a wider window would reach the element's far face (a column's back, 0.3 m away).
-        let window = if known.is_some() { 0.1f64.min(opts.max_offset) } else { opts.max_offset };
+        let window = if known.is_some() {
+            0.1f64.min(opts.max_offset)
+        } else {
+            opts.max_offset
+        };
         let slide = d - n.into_inner() * h0;
         // The 3D box over the footprint, extruded both ways by the offset search range.
         let mut lo = [f64::INFINITY; 3];
@@ -291,15 +303,24 @@ fn direct_matches(feet: &[Footprint], cloud: &PointCloud, per_surface: &mut [Opt
                 }
             }
         }
-        let (klo, khi) = (cell_key(&Point3::from(lo), CELL), cell_key(&Point3::from(hi), CELL));
-        if (0..3).map(|k| (khi[k] - klo[k] + 1).max(0)).product::<i64>() > 4_000_000 {
+        let (klo, khi) = (
+            cell_key(&Point3::from(lo), CELL),
+            cell_key(&Point3::from(hi), CELL),
+        );
+        if (0..3)
+            .map(|k| (khi[k] - klo[k] + 1).max(0))
+            .product::<i64>()
+            > 4_000_000
+        {
             continue;
         }
         let mut cand: Vec<(u32, f64)> = Vec::new();
         for i in klo[0]..=khi[0] {
             for j in klo[1]..=khi[1] {
                 for k in klo[2]..=khi[2] {
-                    let Some(ids) = grid.get(&[i, j, k]) else { continue };
+                    let Some(ids) = grid.get(&[i, j, k]) else {
+                        continue;
+                    };
                     for &id in ids {
                         let p = &cloud.positions[id as usize];
                         if owned[id as usize] {
@@ -327,15 +348,17 @@ fn direct_matches(feet: &[Footprint], cloud: &PointCloud, per_surface: &mut [Opt
         }
         // The 3-bin window nearest the design plane that holds a tenth of the points the
         // face would give if fully seen: the face itself, not a bigger parallel face behind it.
-        let score = |b: usize| hist[b.saturating_sub(1)..(b + 2).min(nb)].iter().sum::<usize>();
+        let score = |b: usize| {
+            hist[b.saturating_sub(1)..(b + 2).min(nb)]
+                .iter()
+                .sum::<usize>()
+        };
         let centre = |b: usize| -opts.max_offset + (b as f64 + 0.5) * BIN;
         let expected = f.s.area / (spacing * spacing);
         let need = (0.1 * expected).max(opts.min_points as f64) as usize;
-        let local_max = |b: usize| score(b) >= score(b.saturating_sub(1)) && score(b) >= score((b + 1).min(nb - 1));
-        if std::env::var("PLUMB_DEBUG").is_ok() {
-            let peaks: Vec<(f64, usize)> = (0..nb).filter(|&b| local_max(b) && score(b) > 5).map(|b| (centre(b), score(b))).collect();
-            eprintln!("direct {} cand {} need {} h0 {h0:.3} known {} window {window} peaks {:?}", f.s.id, cand.len(), need, known.is_some(), peaks);
-        }
+        let local_max = |b: usize| {
+            score(b) >= score(b.saturating_sub(1)) && score(b) >= score((b + 1).min(nb - 1))
+        };
         let Some(best) = (0..nb)
             .filter(|&b| score(b) >= need && local_max(b))
             .min_by(|&a, &b| centre(a).abs().total_cmp(&centre(b).abs()))
@@ -343,7 +366,11 @@ fn direct_matches(feet: &[Footprint], cloud: &PointCloud, per_surface: &mut [Opt
             continue;
         };
         let peak = centre(best);
-        let mut points: Vec<u32> = cand.iter().filter(|(_, h)| (h - peak).abs() <= BAND).map(|(id, _)| *id).collect();
+        let mut points: Vec<u32> = cand
+            .iter()
+            .filter(|(_, h)| (h - peak).abs() <= BAND)
+            .map(|(id, _)| *id)
+            .collect();
         for &id in &points {
             owned[id as usize] = true;
         }
@@ -352,18 +379,32 @@ fn direct_matches(feet: &[Footprint], cloud: &PointCloud, per_surface: &mut [Opt
         }
         points.sort_unstable();
         let distance = thesis_distance(f, cloud, &points, opts.d_max);
-        *slot = Some(SurfaceMatch { regions: Vec::new(), points, distance, region_label: "direct".into() });
+        *slot = Some(SurfaceMatch {
+            regions: Vec::new(),
+            points,
+            distance,
+            region_label: "direct".into(),
+        });
     }
 }
 
 /// Each element's displacement from its design position, from the surfaces regions matched:
 /// least squares over `n_s · d = median height of s's points above its design plane`, weighted
 /// by point count; directions no matched face constrains stay at zero (a small ridge term).
-fn element_displacements(feet: &[Footprint], cloud: &PointCloud, per_surface: &[Option<SurfaceMatch>]) -> HashMap<usize, Vector3<f64>> {
+fn element_displacements(
+    feet: &[Footprint],
+    cloud: &PointCloud,
+    per_surface: &[Option<SurfaceMatch>],
+) -> HashMap<usize, (Vector3<f64>, Matrix3<f64>)> {
     let mut systems: HashMap<usize, (Matrix3<f64>, Vector3<f64>)> = HashMap::new();
     for (f, m) in feet.iter().zip(per_surface) {
         let Some(m) = m else { continue };
-        let mut h: Vec<f64> = m.points.iter().filter_map(|&i| cloud.positions.get(i as usize)).map(|p| f.s.frame.height(p)).collect();
+        let mut h: Vec<f64> = m
+            .points
+            .iter()
+            .filter_map(|&i| cloud.positions.get(i as usize))
+            .map(|p| f.s.frame.height(p))
+            .collect();
         if h.is_empty() {
             continue;
         }
@@ -371,16 +412,19 @@ fn element_displacements(feet: &[Footprint], cloud: &PointCloud, per_surface: &[
         let med = h[h.len() / 2];
         let w = (h.len() as f64).min(1000.0);
         let n = f.s.frame.normal.into_inner();
-        let e = systems.entry(f.s.element).or_insert((Matrix3::zeros(), Vector3::zeros()));
+        let e = systems
+            .entry(f.s.element)
+            .or_insert((Matrix3::zeros(), Vector3::zeros()));
         e.0 += n * n.transpose() * w;
         e.1 += n * (med * w);
     }
     systems
         .into_iter()
         .filter_map(|(el, (a, b))| {
-            let ridge = 1e-3 * a.trace().max(1e-9);
-            let d = (a + Matrix3::identity() * ridge).try_inverse()? * b;
-            Some((el, d))
+            let tr = a.trace().max(1e-9);
+            let d = (a + Matrix3::identity() * (1e-3 * tr)).try_inverse()? * b;
+            // The normal matrix scaled to unit trace: nᵀ·m·n says how well direction n is pinned.
+            Some((el, (d, a / tr)))
         })
         .collect()
 }
@@ -403,7 +447,11 @@ fn mean_spacing(cloud: &PointCloud) -> f64 {
             for dx in -1..=1 {
                 for dy in -1..=1 {
                     for dz in -1..=1 {
-                        for &j in grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]).map(Vec::as_slice).unwrap_or(&[]) {
+                        for &j in grid
+                            .get(&[k[0] + dx, k[1] + dy, k[2] + dz])
+                            .map(Vec::as_slice)
+                            .unwrap_or(&[])
+                        {
                             if j as usize != i {
                                 best = best.min((cloud.positions[j as usize] - p).norm());
                             }
@@ -422,7 +470,11 @@ fn mean_spacing(cloud: &PointCloud) -> f64 {
 }
 
 fn cell_key(p: &Point3<f64>, cell: f64) -> [i64; 3] {
-    [(p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64]
+    [
+        (p.x / cell).floor() as i64,
+        (p.y / cell).floor() as i64,
+        (p.z / cell).floor() as i64,
+    ]
 }
 
 /// The region's normal sign when its point normals agree on one (≥ 90 %), else `None`.

@@ -9,6 +9,7 @@
 //!   beside it), when that surface was observed. This is the only way to find an end where the
 //!   surface continues flush into another element's coplanar face (the seam is invisible to a
 //!   scanner), and it recovers ends that lie in a scan shadow.
+//!
 //! An end found neither way leaves its side unmeasured: occlusion is not a short side.
 
 use crate::cloud::PointCloud;
@@ -35,7 +36,13 @@ pub struct MeasureOptions {
 
 impl Default for MeasureOptions {
     fn default() -> Self {
-        MeasureOptions { spacing: 0.02, min_coverage: 0.2, min_points: 20, agree_tol: 0.03, search_margin: 0.6 }
+        MeasureOptions {
+            spacing: 0.02,
+            min_coverage: 0.2,
+            min_points: 20,
+            agree_tol: 0.03,
+            search_margin: 0.6,
+        }
     }
 }
 
@@ -90,11 +97,18 @@ pub fn fit_plane(points: &[Point3<f64>], orient: &UnitVector3<f64>) -> Option<Pl
     let mut keep: Vec<Point3<f64>> = points.to_vec();
     let mut fit = pca_plane(&keep, orient)?;
     for _ in 0..2 {
-        let mut r: Vec<f64> = keep.iter().map(|p| fit.plane.signed_distance(p).abs()).collect();
+        let mut r: Vec<f64> = keep
+            .iter()
+            .map(|p| fit.plane.signed_distance(p).abs())
+            .collect();
         r.sort_by(f64::total_cmp);
         let mad = r[r.len() / 2] * 1.4826;
         let cut = (3.0 * mad).max(0.002);
-        let next: Vec<Point3<f64>> = keep.iter().copied().filter(|p| fit.plane.signed_distance(p).abs() <= cut).collect();
+        let next: Vec<Point3<f64>> = keep
+            .iter()
+            .copied()
+            .filter(|p| fit.plane.signed_distance(p).abs() <= cut)
+            .collect();
         if next.len() < 3 || next.len() == keep.len() {
             break;
         }
@@ -116,12 +130,25 @@ pub fn fixed_normal_fit(points: &[Point3<f64>], normal: UnitVector3<f64>) -> Opt
     let mut dev: Vec<f64> = h.iter().map(|x| (x - med).abs()).collect();
     dev.sort_by(f64::total_cmp);
     let cut = (3.0 * 1.4826 * dev[dev.len() / 2]).max(0.002);
-    let keep: Vec<&Point3<f64>> = points.iter().filter(|p| (normal.dot(&p.coords) - med).abs() <= cut).collect();
+    let keep: Vec<&Point3<f64>> = points
+        .iter()
+        .filter(|p| (normal.dot(&p.coords) - med).abs() <= cut)
+        .collect();
     let n = keep.len().max(1) as f64;
     let c = keep.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / n;
     let plane = Plane::from_point_normal(&Point3::from(c), normal);
-    let rms = (keep.iter().map(|p| plane.signed_distance(p).powi(2)).sum::<f64>() / n).sqrt();
-    Some(PlaneFit { plane, centroid: Point3::from(c), rms, inliers: keep.len() })
+    let rms = (keep
+        .iter()
+        .map(|p| plane.signed_distance(p).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt();
+    Some(PlaneFit {
+        plane,
+        centroid: Point3::from(c),
+        rms,
+        inliers: keep.len(),
+    })
 }
 
 fn pca_plane(points: &[Point3<f64>], orient: &UnitVector3<f64>) -> Option<PlaneFit> {
@@ -137,7 +164,11 @@ fn pca_plane(points: &[Point3<f64>], orient: &UnitVector3<f64>) -> Option<PlaneF
     }
     let eig = SymmetricEigen::new(cov / n);
     // SymmetricEigen does not sort: pick the smallest eigenvalue explicitly.
-    let (i, _) = eig.eigenvalues.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1))?;
+    let (i, _) = eig
+        .eigenvalues
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))?;
     let mut normal: Vector3<f64> = eig.eigenvectors.column(i).into_owned();
     if normal.dot(orient) < 0.0 {
         normal = -normal;
@@ -145,8 +176,18 @@ fn pca_plane(points: &[Point3<f64>], orient: &UnitVector3<f64>) -> Option<PlaneF
     let normal = UnitVector3::try_new(normal, 1e-12)?;
     let centroid = Point3::from(c);
     let plane = Plane::from_point_normal(&centroid, normal);
-    let rms = (points.iter().map(|p| plane.signed_distance(p).powi(2)).sum::<f64>() / n).sqrt();
-    Some(PlaneFit { plane, centroid, rms, inliers: points.len() })
+    let rms = (points
+        .iter()
+        .map(|p| plane.signed_distance(p).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt();
+    Some(PlaneFit {
+        plane,
+        centroid,
+        rms,
+        inliers: points.len(),
+    })
 }
 
 /// What the design says about one end of one side of a surface.
@@ -173,11 +214,16 @@ const PLANE_TOL: f64 = 0.003;
 impl EndModel {
     /// Works out, for each surface side end, its end bands, flush seams and bounding surfaces.
     pub fn new(surfaces: &[Surface]) -> Self {
-        let ends = surfaces.iter().enumerate().map(|(i, s)| end_infos(i, s, surfaces)).collect();
+        let ends = surfaces
+            .iter()
+            .enumerate()
+            .map(|(i, s)| end_infos(i, s, surfaces))
+            .collect();
         EndModel { ends }
     }
 }
 
+#[allow(clippy::needless_range_loop)] // `axis` indexes several per-axis arrays at once.
 fn end_infos(i: usize, s: &Surface, all: &[Surface]) -> [[EndInfo; 2]; 2] {
     let mut out: [[EndInfo; 2]; 2] = Default::default();
     for axis in 0..2 {
@@ -251,7 +297,9 @@ fn segment_near_surface(p0: &Point3<f64>, p1: &Point3<f64>, t: &Surface, d: f64)
         return false;
     }
     // Distance in t's plane between the projected segment and t's polygon (inside counts as 0).
-    let Some(outer) = t.rings.first() else { return false };
+    let Some(outer) = t.rings.first() else {
+        return false;
+    };
     if point_in_ring(outer, &q0) || point_in_ring(outer, &q1) {
         return true;
     }
@@ -260,18 +308,37 @@ fn segment_near_surface(p0: &Point3<f64>, p1: &Point3<f64>, t: &Surface, d: f64)
 
 /// True when coplanar surface `t` touches `s`'s end line `axis = design` from beyond it.
 fn flush_at(s: &Surface, t: &Surface, axis: usize, design: f64) -> bool {
-    let Some(outer) = t.rings.first() else { return false };
-    let pts: Vec<Point2<f64>> = outer.iter().map(|q| s.frame.to_2d(&t.frame.to_3d(q))).collect();
+    let Some(outer) = t.rings.first() else {
+        return false;
+    };
+    let pts: Vec<Point2<f64>> = outer
+        .iter()
+        .map(|q| s.frame.to_2d(&t.frame.to_3d(q)))
+        .collect();
     let other = 1 - axis;
     let [lo, hi] = s.extent[other];
-    let (mn, mx) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[axis]), b.max(p[axis])));
-    let (omn, omx) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[other]), b.max(p[other])));
+    let (mn, mx) = pts
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p[axis]), b.max(p[axis]))
+        });
+    let (omn, omx) = pts
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p[other]), b.max(p[other]))
+        });
     let touches = (mn - design).abs() < PLANE_TOL || (mx - design).abs() < PLANE_TOL;
     touches && omx > lo + 0.01 && omn < hi - 0.01
 }
 
 /// The extreme coordinate along `axis` of the rings' parts inside the band `lo..hi` of the other axis.
-pub fn ring_extreme_in_band(rings: &[Vec<Point2<f64>>], axis: usize, lo: f64, hi: f64, max: bool) -> Option<f64> {
+pub fn ring_extreme_in_band(
+    rings: &[Vec<Point2<f64>>],
+    axis: usize,
+    lo: f64,
+    hi: f64,
+    max: bool,
+) -> Option<f64> {
     let other = 1 - axis;
     let mut best: Option<f64> = None;
     let mut take = |x: f64| {
@@ -340,18 +407,30 @@ fn seg_seg_dist(a0: &Point2<f64>, a1: &Point2<f64>, b0: &Point2<f64>, b1: &Point
     if ((d1 > 0.0) != (d2 > 0.0)) && ((d3 > 0.0) != (d4 > 0.0)) {
         return 0.0;
     }
-    pt_seg(a0, b0, b1).min(pt_seg(a1, b0, b1)).min(pt_seg(b0, a0, a1)).min(pt_seg(b1, a0, a1))
+    pt_seg(a0, b0, b1)
+        .min(pt_seg(a1, b0, b1))
+        .min(pt_seg(b0, a0, a1))
+        .min(pt_seg(b1, a0, a1))
 }
 
 fn pt_seg(p: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>) -> f64 {
     let ab = b - a;
     let l2 = ab.norm_squared();
-    let t = if l2 < 1e-30 { 0.0 } else { ((p - a).dot(&ab) / l2).clamp(0.0, 1.0) };
+    let t = if l2 < 1e-30 {
+        0.0
+    } else {
+        ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
+    };
     (p - (a + ab * t)).norm()
 }
 
 /// Per-surface plane fits (first pass: bounding planes need every surface's built plane).
-pub fn fit_planes(surfaces: &[Surface], cloud: &PointCloud, assigned: &[Vec<u32>], opts: &MeasureOptions) -> Vec<Option<PlaneFit>> {
+pub fn fit_planes(
+    surfaces: &[Surface],
+    cloud: &PointCloud,
+    assigned: &[Vec<u32>],
+    opts: &MeasureOptions,
+) -> Vec<Option<PlaneFit>> {
     surfaces
         .iter()
         .zip(assigned)
@@ -359,9 +438,14 @@ pub fn fit_planes(surfaces: &[Surface], cloud: &PointCloud, assigned: &[Vec<u32>
             if idx.len() < opts.min_points {
                 return None;
             }
-            let pts: Vec<Point3<f64>> = idx.iter().filter_map(|&i| cloud.positions.get(i as usize).copied()).collect();
+            let pts: Vec<Point3<f64>> = idx
+                .iter()
+                .filter_map(|&i| cloud.positions.get(i as usize).copied())
+                .collect();
             match fit_plane(&pts, &s.frame.normal) {
-                Some(fit) if fit.plane.normal.dot(&s.frame.normal) > 20f64.to_radians().cos() => Some(fit),
+                Some(fit) if fit.plane.normal.dot(&s.frame.normal) > 20f64.to_radians().cos() => {
+                    Some(fit)
+                }
                 // A narrow strip's points (a few spacings wide, crease points included) do
                 // not fix a tilt: keep the design direction and find the offset robustly.
                 _ => fixed_normal_fit(&pts, s.frame.normal),
@@ -371,7 +455,12 @@ pub fn fit_planes(surfaces: &[Surface], cloud: &PointCloud, assigned: &[Vec<u32>
 }
 
 /// Measures every surface that has assigned points; `None` for the others.
-pub fn measure_all(surfaces: &[Surface], cloud: &PointCloud, assigned: &[Vec<u32>], opts: &MeasureOptions) -> Vec<Option<Measurement>> {
+pub fn measure_all(
+    surfaces: &[Surface],
+    cloud: &PointCloud,
+    assigned: &[Vec<u32>],
+    opts: &MeasureOptions,
+) -> Vec<Option<Measurement>> {
     let model = EndModel::new(surfaces);
     let fits = fit_planes(surfaces, cloud, assigned, opts);
     let index = CloudIndex::new(cloud);
@@ -404,22 +493,43 @@ fn measure_one(
     let denom = nb.dot(&n);
     let t = (fit.plane.offset - nb.dot(&s.frame.origin.coords)) / denom;
     let origin = s.frame.origin + n.into_inner() * t;
-    let u = UnitVector3::new_normalize(s.frame.u.into_inner() - nb.into_inner() * s.frame.u.dot(&nb));
+    let u =
+        UnitVector3::new_normalize(s.frame.u.into_inner() - nb.into_inner() * s.frame.u.dot(&nb));
     let v = UnitVector3::new_normalize(nb.cross(&u) * nb.cross(&u).dot(&s.frame.v).signum());
-    let frame = crate::geom::PlaneFrame { origin, u, v, normal: nb };
+    let frame = crate::geom::PlaneFrame {
+        origin,
+        u,
+        v,
+        normal: nb,
+    };
     // Edge points: on the fitted plane, and not crease points whose normals lean towards the
     // neighbouring face (they sit on this plane's extension, e.g. the wall face below a window
     // jamb, and would stretch the jamb past the sill).
     let have_normals = cloud.normals.len() == cloud.len();
     let pts2: Vec<Point2<f64>> = idx
         .iter()
-        .filter(|&&k| !have_normals || cloud.normals.get(k as usize).is_some_and(|n| n.dot(&nb).abs() >= 45f64.to_radians().cos()))
+        .filter(|&&k| {
+            !have_normals
+                || cloud
+                    .normals
+                    .get(k as usize)
+                    .is_some_and(|n| n.dot(&nb).abs() >= 45f64.to_radians().cos())
+        })
         .filter_map(|&k| cloud.positions.get(k as usize))
         .filter(|p| fit.plane.signed_distance(p).abs() <= (4.0 * fit.rms).max(0.01))
         .map(|p| frame.to_2d(p))
         .collect();
     let offset = centroid_offset(s, &fit);
-    let ctx = EndContext { s, frame: &frame, index, own: idx, surfaces, fits, opts, sigma_pt: fit.rms.max(0.5e-3) };
+    let ctx = EndContext {
+        s,
+        frame: &frame,
+        index,
+        own: idx,
+        surfaces,
+        fits,
+        opts,
+        sigma_pt: fit.rms.max(0.5e-3),
+    };
     // Pass 1 finds the ends with the design's bands; pass 2 again with the bands mapped onto
     // the built surface, since a face that grew or moved puts its end bands elsewhere (a wall
     // 15 cm taller has no points in the design's top band and points above it).
@@ -428,10 +538,24 @@ fn measure_one(
     let map = [0, 1].map(|a| first.affine(a, &model.ends[i][a]));
     let second = ctx.ends(&model.ends[i], &pts2, &map);
     let map = [0, 1].map(|a| second.affine(a, &model.ends[i][a]));
-    let design_pts: Vec<Point2<f64>> = pts2.iter().map(|p| Point2::new(map[0].inverse(p.x), map[1].inverse(p.y))).collect();
+    let design_pts: Vec<Point2<f64>> = pts2
+        .iter()
+        .map(|p| Point2::new(map[0].inverse(p.x), map[1].inverse(p.y)))
+        .collect();
     let coverage = coverage(s, &design_pts, opts.spacing);
-    let Ends { built, unc, ends, .. } = second;
-    Some(Measurement { plane: fit.plane, points: fit.inliers, rms: fit.rms, offset, coverage, built, uncertainty: unc, ends })
+    let Ends {
+        built, unc, ends, ..
+    } = second;
+    Some(Measurement {
+        plane: fit.plane,
+        points: fit.inliers,
+        rms: fit.rms,
+        offset,
+        coverage,
+        built,
+        uncertainty: unc,
+        ends,
+    })
 }
 
 /// A 1D affine map `x -> a + b·x` from design to built coordinates along one axis.
@@ -496,26 +620,41 @@ struct EndContext<'a> {
 
 impl EndContext<'_> {
     /// Finds every end, with the end bands of each side mapped by the other axis' map.
+    #[allow(clippy::needless_range_loop)] // `axis` indexes several per-axis arrays at once.
     fn ends(&self, infos: &[[EndInfo; 2]; 2], pts2: &[Point2<f64>], map: &[Affine1; 2]) -> Ends {
         let (s, opts) = (self.s, self.opts);
-        let mut out = Ends { pos: [[None; 2]; 2], built: [None; 2], unc: [0.0; 2], ends: [[EndSource::Unobserved; 2]; 2] };
+        let mut out = Ends {
+            pos: [[None; 2]; 2],
+            built: [None; 2],
+            unc: [0.0; 2],
+            ends: [[EndSource::Unobserved; 2]; 2],
+        };
         for axis in 0..2 {
             let other = 1 - axis;
             let mut sig = [0.0; 2];
             for e in 0..2 {
                 let info = &infos[axis][e];
-                let across = [map[other].apply(s.extent[other][0]), map[other].apply(s.extent[other][1])];
+                let across = [
+                    map[other].apply(s.extent[other][0]),
+                    map[other].apply(s.extent[other][1]),
+                ];
                 // Keep clear of the perpendicular ends, where the neighbouring faces' points are.
                 let inset = (1.5 * opts.spacing).min(0.2 * (across[1] - across[0]).abs());
                 let bands: Vec<(f64, f64)> = info
                     .bands
                     .iter()
-                    .map(|&(lo, hi)| (map[other].apply(lo).max(across[0] + inset), map[other].apply(hi).min(across[1] - inset)))
+                    .map(|&(lo, hi)| {
+                        (
+                            map[other].apply(lo).max(across[0] + inset),
+                            map[other].apply(hi).min(across[1] - inset),
+                        )
+                    })
                     .filter(|(lo, hi)| hi > lo)
                     .collect();
                 let sign = if e == 1 { 1.0 } else { -1.0 };
                 let window = info.design + sign * (opts.search_margin - 2.0 * opts.spacing);
-                let edge = observed_edge(pts2, axis, e == 1, &bands, opts).filter(|x| sign * (x.0 - window) < 0.0);
+                let edge = observed_edge(pts2, axis, e == 1, &bands, opts)
+                    .filter(|x| sign * (x.0 - window) < 0.0);
                 let bound = bounding_position(s, self.frame, axis, info, self.surfaces, self.fits);
                 // Positive: the observed edge lies beyond (outward of) the other position.
                 let beyond = |x: f64, of: f64| sign * (x - of);
@@ -525,12 +664,23 @@ impl EndContext<'_> {
                     // Points running past the bounding plane: the design's neighbour is not
                     // where this face ends any more (a moved partition); the points are the
                     // evidence.
-                    (Some(x), Some(b), false) if beyond(x.0, b.0) > opts.agree_tol => Some((x, EndSource::Edge)),
+                    (Some(x), Some(b), false) if beyond(x.0, b.0) > opts.agree_tol => {
+                        Some((x, EndSource::Edge))
+                    }
                     // Short of it or agreeing: the face runs to its neighbour, the rest is shadow.
                     (_, Some(b), false) => Some((b, EndSource::BoundingPlane)),
                     (Some(x), None, false) => {
                         let short = -beyond(x.0, info.design) > opts.agree_tol;
-                        let shadow = short && shadowed(self.index, self.own, self.frame, axis, x.0, info.design, across);
+                        let shadow = short
+                            && shadowed(
+                                self.index,
+                                self.own,
+                                self.frame,
+                                axis,
+                                x.0,
+                                info.design,
+                                across,
+                            );
                         (!shadow).then_some((x, EndSource::Edge))
                     }
                     (None, None, false) => None,
@@ -560,7 +710,8 @@ const INDEX_CELL: f64 = 0.25;
 
 impl<'a> CloudIndex<'a> {
     fn new(cloud: &'a PointCloud) -> Self {
-        let mut cells: std::collections::HashMap<[i64; 3], Vec<u32>> = std::collections::HashMap::new();
+        let mut cells: std::collections::HashMap<[i64; 3], Vec<u32>> =
+            std::collections::HashMap::new();
         for (i, p) in cloud.positions.iter().enumerate() {
             cells.entry(key(p)).or_default().push(i as u32);
         }
@@ -586,7 +737,11 @@ impl<'a> CloudIndex<'a> {
 }
 
 fn key(p: &Point3<f64>) -> [i64; 3] {
-    [(p.x / INDEX_CELL).floor() as i64, (p.y / INDEX_CELL).floor() as i64, (p.z / INDEX_CELL).floor() as i64]
+    [
+        (p.x / INDEX_CELL).floor() as i64,
+        (p.y / INDEX_CELL).floor() as i64,
+        (p.z / INDEX_CELL).floor() as i64,
+    ]
 }
 
 /// True when something stands in front of the strip between an observed edge `x` and the
@@ -594,13 +749,25 @@ fn key(p: &Point3<f64>) -> [i64; 3] {
 /// a scan shadow rather than at the end of the face, and the end is not observed. Without an
 /// occluder the face really ends there. The scanner positions are unknown, so "in front" is
 /// the slab from 5 cm to 2.5 m above the face.
-fn shadowed(index: &CloudIndex, own: &[u32], frame: &crate::geom::PlaneFrame, axis: usize, x: f64, design: f64, across: [f64; 2]) -> bool {
+fn shadowed(
+    index: &CloudIndex,
+    own: &[u32],
+    frame: &crate::geom::PlaneFrame,
+    axis: usize,
+    x: f64,
+    design: f64,
+    across: [f64; 2],
+) -> bool {
     const NEAR: f64 = 0.05;
     const FAR: f64 = 2.5;
     const MIN_OCCLUDER_POINTS: usize = 10;
     let (a0, a1) = (x.min(design), x.max(design));
     let corner = |s: f64, t: f64, h: f64| {
-        let q = if axis == 0 { Point2::new(s, t) } else { Point2::new(t, s) };
+        let q = if axis == 0 {
+            Point2::new(s, t)
+        } else {
+            Point2::new(t, s)
+        };
         frame.to_3d(&q) + frame.normal.into_inner() * h
     };
     let mut lo = Point3::from([f64::INFINITY; 3]);
@@ -619,11 +786,19 @@ fn shadowed(index: &CloudIndex, own: &[u32], frame: &crate::geom::PlaneFrame, ax
         if count >= MIN_OCCLUDER_POINTS || own.binary_search(&id).is_ok() {
             return;
         }
-        let Some(p) = index.cloud.positions.get(id as usize) else { return };
+        let Some(p) = index.cloud.positions.get(id as usize) else {
+            return;
+        };
         let h = frame.height(p);
         let q = frame.to_2d(p);
         let (along, side) = if axis == 0 { (q.x, q.y) } else { (q.y, q.x) };
-        if h > NEAR && h < FAR && along >= a0 && along <= a1 && side >= across[0] && side <= across[1] {
+        if h > NEAR
+            && h < FAR
+            && along >= a0
+            && along <= a1
+            && side >= across[0]
+            && side <= across[1]
+        {
             count += 1;
         }
     });
@@ -676,7 +851,13 @@ fn coverage(s: &Surface, pts: &[Point2<f64>], spacing: f64) -> f64 {
 /// The end position from the points, with its standard uncertainty, when the end is observed:
 /// the band extremes agree near the farthest one in enough end bands. Occlusion only shortens a
 /// band, so the farthest agreeing bands are the edge and the others are shadows.
-fn observed_edge(pts: &[Point2<f64>], axis: usize, is_max: bool, bands: &[(f64, f64)], opts: &MeasureOptions) -> Option<(f64, f64)> {
+fn observed_edge(
+    pts: &[Point2<f64>],
+    axis: usize,
+    is_max: bool,
+    bands: &[(f64, f64)],
+    opts: &MeasureOptions,
+) -> Option<(f64, f64)> {
     if bands.is_empty() {
         return None;
     }
@@ -705,9 +886,13 @@ fn observed_edge(pts: &[Point2<f64>], axis: usize, is_max: bool, bands: &[(f64, 
         return None;
     }
     let tol = opts.agree_tol.min(0.02).max(1.5 * opts.spacing);
-    let agree: Vec<f64> = extremes.iter().copied().filter(|x| far - x <= tol).collect();
+    let agree: Vec<f64> = extremes
+        .iter()
+        .copied()
+        .filter(|x| far - x <= tol)
+        .collect();
     let needed = (bands.len() as f64 * 0.25).ceil().max(1.0) as usize;
-    if agree.len() < needed.min(2).max(1) || agree.len() < needed {
+    if agree.len() < needed {
         return None;
     }
     let mean = agree.iter().sum::<f64>() / agree.len() as f64;
@@ -733,7 +918,11 @@ fn bounding_position(
     let mid = 0.5 * (s.extent[other][0] + s.extent[other][1]);
     let dir = if axis == 0 { frame.u } else { frame.v };
     let odir = if axis == 0 { frame.v } else { frame.u };
-    let best = info.bounding.iter().filter_map(|&j| fits[j].map(|f| (j, f))).max_by_key(|(_, f)| f.inliers)?;
+    let best = info
+        .bounding
+        .iter()
+        .filter_map(|&j| fits[j].map(|f| (j, f)))
+        .max_by_key(|(_, f)| f.inliers)?;
     let (j, f) = best;
     let t = &surfaces[j];
     // The bounding face's built position, with its design direction: a slab edge 0.2 m tall or
@@ -760,7 +949,14 @@ mod tests {
 
     #[test]
     fn band_extremes_of_an_l_shape() {
-        let l = vec![ring(&[[0., 0.], [2., 0.], [2., 1.], [1., 1.], [1., 2.], [0., 2.]])];
+        let l = vec![ring(&[
+            [0., 0.],
+            [2., 0.],
+            [2., 1.],
+            [1., 1.],
+            [1., 2.],
+            [0., 2.],
+        ])];
         assert_eq!(ring_extreme_in_band(&l, 0, 0.0, 0.5, true), Some(2.0));
         assert_eq!(ring_extreme_in_band(&l, 0, 1.5, 2.0, true), Some(1.0));
         assert_eq!(ring_extreme_in_band(&l, 1, 1.5, 2.0, true), Some(1.0));
@@ -770,7 +966,9 @@ mod tests {
 
     #[test]
     fn plane_fit_ignores_a_stray_cluster() {
-        let mut pts: Vec<Point3<f64>> = (0..400).map(|k| Point3::new((k % 20) as f64 * 0.05, (k / 20) as f64 * 0.05, 1.0)).collect();
+        let mut pts: Vec<Point3<f64>> = (0..400)
+            .map(|k| Point3::new((k % 20) as f64 * 0.05, (k / 20) as f64 * 0.05, 1.0))
+            .collect();
         pts.extend((0..8).map(|k| Point3::new(k as f64 * 0.01, 0.0, 1.3)));
         let f = fit_plane(&pts, &Vector3::z_axis()).unwrap();
         assert!((f.plane.offset - 1.0).abs() < 1e-9, "{}", f.plane.offset);
@@ -779,7 +977,10 @@ mod tests {
 
     #[test]
     fn point_in_surface_respects_holes() {
-        let rings = vec![ring(&[[0., 0.], [4., 0.], [4., 3.], [0., 3.]]), ring(&[[1., 1.], [1., 2.], [2., 2.], [2., 1.]])];
+        let rings = vec![
+            ring(&[[0., 0.], [4., 0.], [4., 3.], [0., 3.]]),
+            ring(&[[1., 1.], [1., 2.], [2., 2.], [2., 1.]]),
+        ];
         assert!(point_in_surface(&rings, &Point2::new(0.5, 0.5)));
         assert!(!point_in_surface(&rings, &Point2::new(1.5, 1.5)));
         assert!(!point_in_surface(&rings, &Point2::new(5.0, 1.5)));
@@ -791,15 +992,43 @@ mod tests {
     use rand_distr::{Distribution, Normal};
 
     /// A rectangular design surface spanning `u0..u1` x `v0..v1` of the frame at `origin`.
-    fn rect(id: &str, origin: Point3<f64>, normal: Vector3<f64>, u: [f64; 2], v: [f64; 2]) -> Surface {
+    fn rect(
+        id: &str,
+        origin: Point3<f64>,
+        normal: Vector3<f64>,
+        u: [f64; 2],
+        v: [f64; 2],
+    ) -> Surface {
         let frame = PlaneFrame::with_surface_axes(origin, UnitVector3::new_normalize(normal));
-        let rings = vec![ring(&[[u[0], v[0]], [u[1], v[0]], [u[1], v[1]], [u[0], v[1]]])];
+        let rings = vec![ring(&[
+            [u[0], v[0]],
+            [u[1], v[0]],
+            [u[1], v[1]],
+            [u[0], v[1]],
+        ])];
         let c = frame.to_3d(&Point2::new(0.5 * (u[0] + u[1]), 0.5 * (v[0] + v[1])));
-        Surface { id: id.into(), element: 0, frame, rings, centroid: c, area: (u[1] - u[0]) * (v[1] - v[0]), extent: [u, v], zone: None, zone_kind: None }
+        Surface {
+            id: id.into(),
+            element: 0,
+            frame,
+            rings,
+            centroid: c,
+            area: (u[1] - u[0]) * (v[1] - v[0]),
+            extent: [u, v],
+            zone: None,
+            zone_kind: None,
+        }
     }
 
     /// Voxel-like samples of a built rectangle (2 cm grid, 3 mm noise), minus a shadow.
-    fn sample(s: &Surface, u: [f64; 2], v: [f64; 2], shadow: impl Fn(f64, f64) -> bool, rng: &mut SmallRng, out: &mut Vec<Point3<f64>>) -> Vec<u32> {
+    fn sample(
+        s: &Surface,
+        u: [f64; 2],
+        v: [f64; 2],
+        shadow: impl Fn(f64, f64) -> bool,
+        rng: &mut SmallRng,
+        out: &mut Vec<Point3<f64>>,
+    ) -> Vec<u32> {
         let noise = Normal::new(0.0, 0.002).unwrap();
         let mut idx = Vec::new();
         let step = 0.02;
@@ -823,25 +1052,83 @@ mod tests {
     /// A south wall face (normal -y) from x=0.3 to 4.3, z 0..2.6, bounded by the slab top and
     /// two column strips; the as-built wall is 6 cm longer at its east end.
     fn scene(shadow_west: bool, strips: bool) -> (Vec<Surface>, PointCloud, Vec<Vec<u32>>) {
-        let wall = rect("w1:0", Point3::new(0.0, 0.05, 0.0), -Vector3::y(), [0.3, 4.3], [0.0, 2.6]);
-        let slab = rect("s1:0", Point3::new(0.0, 0.0, 0.0), Vector3::z(), [0.0, 5.0], [0.05, 3.0]);
-        let west = rect("c1:1", Point3::new(0.3, 0.0, 0.0), Vector3::x(), [0.0, 0.05], [0.0, 3.0]);
-        let east = rect("c2:1", Point3::new(4.3, 0.0, 0.0), -Vector3::x(), [-0.05, 0.0], [0.0, 3.0]);
+        let wall = rect(
+            "w1:0",
+            Point3::new(0.0, 0.05, 0.0),
+            -Vector3::y(),
+            [0.3, 4.3],
+            [0.0, 2.6],
+        );
+        let slab = rect(
+            "s1:0",
+            Point3::new(0.0, 0.0, 0.0),
+            Vector3::z(),
+            [0.0, 5.0],
+            [0.05, 3.0],
+        );
+        let west = rect(
+            "c1:1",
+            Point3::new(0.3, 0.0, 0.0),
+            Vector3::x(),
+            [0.0, 0.05],
+            [0.0, 3.0],
+        );
+        let east = rect(
+            "c2:1",
+            Point3::new(4.3, 0.0, 0.0),
+            -Vector3::x(),
+            [-0.05, 0.0],
+            [0.0, 3.0],
+        );
         let mut rng = SmallRng::seed_from_u64(7);
         let mut pts = Vec::new();
         let shadow = move |a: f64, _b: f64| shadow_west && a < 0.8;
         let w = sample(&wall, [0.3, 4.36], [0.0, 2.6], shadow, &mut rng, &mut pts);
-        let sl = sample(&slab, [0.0, 5.0], [0.05, 3.0], |_, _| false, &mut rng, &mut pts);
+        let sl = sample(
+            &slab,
+            [0.0, 5.0],
+            [0.05, 3.0],
+            |_, _| false,
+            &mut rng,
+            &mut pts,
+        );
         let mut assigned = vec![w, sl];
         let mut surfaces = vec![wall, slab];
         if strips {
-            let e_built = rect("c2:1", Point3::new(4.36, 0.0, 0.0), -Vector3::x(), [-0.05, 0.0], [0.0, 3.0]);
-            let a = sample(&west, [0.0, 0.05], [0.0, 3.0], |_, _| false, &mut rng, &mut pts);
-            let b = sample(&e_built, [-0.05, 0.0], [0.0, 3.0], |_, _| false, &mut rng, &mut pts);
+            let e_built = rect(
+                "c2:1",
+                Point3::new(4.36, 0.0, 0.0),
+                -Vector3::x(),
+                [-0.05, 0.0],
+                [0.0, 3.0],
+            );
+            let a = sample(
+                &west,
+                [0.0, 0.05],
+                [0.0, 3.0],
+                |_, _| false,
+                &mut rng,
+                &mut pts,
+            );
+            let b = sample(
+                &e_built,
+                [-0.05, 0.0],
+                [0.0, 3.0],
+                |_, _| false,
+                &mut rng,
+                &mut pts,
+            );
             surfaces.extend([west, east]);
             assigned.extend([a, b]);
         }
-        (surfaces, PointCloud { positions: pts, ..Default::default() }, assigned)
+        (
+            surfaces,
+            PointCloud {
+                positions: pts,
+                ..Default::default()
+            },
+            assigned,
+        )
     }
 
     #[test]
@@ -850,9 +1137,21 @@ mod tests {
         let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
         let w = m[0].as_ref().unwrap();
         let [l, h] = w.built;
-        assert!((l.unwrap() - 4.06).abs() < 0.005, "length {l:?} ends {:?}", w.ends);
-        assert!((h.unwrap() - 2.6).abs() < 0.006, "height {h:?} ends {:?}", w.ends);
-        assert_eq!(w.ends[1][0], EndSource::BoundingPlane, "the slab top bounds the wall's foot");
+        assert!(
+            (l.unwrap() - 4.06).abs() < 0.005,
+            "length {l:?} ends {:?}",
+            w.ends
+        );
+        assert!(
+            (h.unwrap() - 2.6).abs() < 0.006,
+            "height {h:?} ends {:?}",
+            w.ends
+        );
+        assert_eq!(
+            w.ends[1][0],
+            EndSource::BoundingPlane,
+            "the slab top bounds the wall's foot"
+        );
         assert!(w.uncertainty[0] < 0.006, "{:?}", w.uncertainty);
         assert!(w.coverage > 0.95, "{}", w.coverage);
         assert!(w.offset.abs() < 0.002);
@@ -872,12 +1171,28 @@ mod tests {
         let (s, mut cloud, a) = scene(true, false);
         // The cupboard that cast the shadow: its front face 0.6 m in front of the wall's west end.
         let mut rng = SmallRng::seed_from_u64(3);
-        let cupboard = rect("x:0", Point3::new(0.0, -0.55, 0.0), -Vector3::y(), [0.25, 0.85], [0.0, 2.6]);
-        sample(&cupboard, [0.25, 0.85], [0.0, 2.6], |_, _| false, &mut rng, &mut cloud.positions);
+        let cupboard = rect(
+            "x:0",
+            Point3::new(0.0, -0.55, 0.0),
+            -Vector3::y(),
+            [0.25, 0.85],
+            [0.0, 2.6],
+        );
+        sample(
+            &cupboard,
+            [0.25, 0.85],
+            [0.0, 2.6],
+            |_, _| false,
+            &mut rng,
+            &mut cloud.positions,
+        );
         let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
         let w = m[0].as_ref().unwrap();
         assert_eq!(w.ends[0][0], EndSource::Unobserved);
-        assert_eq!(w.built[0], None, "an occluded end must not shorten the side");
+        assert_eq!(
+            w.built[0], None,
+            "an occluded end must not shorten the side"
+        );
         assert!(w.built[1].is_some());
     }
 
@@ -893,11 +1208,27 @@ mod tests {
     #[test]
     fn an_edge_at_the_search_window_is_not_an_edge() {
         // Ground around a slab's underside: coplanar points all round, none under the slab.
-        let slab = rect("s1:0", Point3::new(0.0, 0.0, -0.2), -Vector3::z(), [-5.0, 0.0], [0.0, 7.0]);
+        let slab = rect(
+            "s1:0",
+            Point3::new(0.0, 0.0, -0.2),
+            -Vector3::z(),
+            [-5.0, 0.0],
+            [0.0, 7.0],
+        );
         let mut rng = SmallRng::seed_from_u64(5);
         let mut pts = Vec::new();
-        let ring = sample(&slab, [-5.6, 0.6], [-0.6, 7.6], |a, b| a > -5.0 && a < 0.0 && b > 0.0 && b < 7.0, &mut rng, &mut pts);
-        let cloud = PointCloud { positions: pts, ..Default::default() };
+        let ring = sample(
+            &slab,
+            [-5.6, 0.6],
+            [-0.6, 7.6],
+            |a, b| a > -5.0 && a < 0.0 && b > 0.0 && b < 7.0,
+            &mut rng,
+            &mut pts,
+        );
+        let cloud = PointCloud {
+            positions: pts,
+            ..Default::default()
+        };
         let m = measure_all(&[slab], &cloud, &[ring], &MeasureOptions::default());
         let w = m[0].as_ref().unwrap();
         assert_eq!(w.built, [None, None], "{:?} {:?}", w.built, w.ends);

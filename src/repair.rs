@@ -277,7 +277,7 @@ fn nearest_earlier_leader(
                     let close = positions
                         .get(l as usize)
                         .is_some_and(|q| (q - p).norm_squared() <= tol2);
-                    if close && best.map_or(true, |b| l < b) {
+                    if close && best.is_none_or(|b| l < b) {
                         best = Some(l);
                     }
                 }

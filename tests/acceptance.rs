@@ -42,22 +42,56 @@ fn line(name: &str, e: &Evaluation) -> String {
 }
 
 fn scan_opts(seed: u64) -> ScanOptions {
-    ScanOptions { clutter: true, ground: true, seed, target_points: 1_500_000, ..ScanOptions::default() }
+    ScanOptions {
+        clutter: true,
+        ground: true,
+        seed,
+        target_points: 1_500_000,
+        ..ScanOptions::default()
+    }
 }
 
 /// The acceptance thresholds of the check issue, asserted for one run.
 fn assert_accepted(name: &str, e: &Evaluation, size_unchanged: bool) {
     println!("{}", line(name, e));
     if size_unchanged {
-        assert!(e.rotation_err_deg <= 0.05, "{name}: rotation error {}°", e.rotation_err_deg);
-        assert!(e.translation_err_m <= 0.005, "{name}: translation error {} m", e.translation_err_m);
+        assert!(
+            e.rotation_err_deg <= 0.05,
+            "{name}: rotation error {}°",
+            e.rotation_err_deg
+        );
+        assert!(
+            e.translation_err_m <= 0.005,
+            "{name}: translation error {} m",
+            e.translation_err_m
+        );
     }
-    assert!(e.recall() >= 0.95, "{name}: matched {}/{} visible; missed {:?}", e.matched_visible, e.visible, e.missed_matches);
-    assert!(e.false_alarms.is_empty(), "{name}: false alarms {:?}", e.false_alarms);
+    assert!(
+        e.recall() >= 0.95,
+        "{name}: matched {}/{} visible; missed {:?}",
+        e.matched_visible,
+        e.visible,
+        e.missed_matches
+    );
+    assert!(
+        e.false_alarms.is_empty(),
+        "{name}: false alarms {:?}",
+        e.false_alarms
+    );
     assert!(e.misses.is_empty(), "{name}: misses {:?}", e.misses);
-    assert!(e.mean_dim_err_m <= 0.010, "{name}: mean |built - true| {} m", e.mean_dim_err_m);
-    assert_eq!(e.exterior_out_of_limits[0], e.exterior_out_of_limits[1], "{name}: exterior out of limits");
-    assert_eq!(e.interior_out_of_limits[0], e.interior_out_of_limits[1], "{name}: interior out of limits");
+    assert!(
+        e.mean_dim_err_m <= 0.010,
+        "{name}: mean |built - true| {} m",
+        e.mean_dim_err_m
+    );
+    assert_eq!(
+        e.exterior_out_of_limits[0], e.exterior_out_of_limits[1],
+        "{name}: exterior out of limits"
+    );
+    assert_eq!(
+        e.interior_out_of_limits[0], e.interior_out_of_limits[1],
+        "{name}: interior out of limits"
+    );
     assert_eq!(e.compliant[0], e.compliant[1], "{name}: verdict");
 }
 
@@ -69,7 +103,13 @@ fn as_designed_building_from_a_random_pose_is_compliant() {
 
 #[test]
 fn grown_building_within_limits_from_a_georeferenced_pose() {
-    let e = run(2, &Pose::georeferenced(), ScanKind::Las, &scan_opts(5), false);
+    let e = run(
+        2,
+        &Pose::georeferenced(),
+        ScanKind::Las,
+        &scan_opts(5),
+        false,
+    );
     assert_accepted("case2 georef las (derived zones)", &e, false);
 }
 

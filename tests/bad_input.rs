@@ -6,7 +6,8 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 /// A one-room box design: four walls and a slab, one group each.
-const DESIGN: &str = "o w1\nv 0 0 0\nv 4 0 0\nv 4 0.2 0\nv 0 0.2 0\nv 0 0 3\nv 4 0 3\nv 4 0.2 3\nv 0 0.2 3\n\
+const DESIGN: &str =
+    "o w1\nv 0 0 0\nv 4 0 0\nv 4 0.2 0\nv 0 0.2 0\nv 0 0 3\nv 4 0 3\nv 4 0.2 3\nv 0 0.2 3\n\
 f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
 
 fn plumb() -> Command {
@@ -38,15 +39,27 @@ fn assert_rejected(design: &Path, scan: &Path, blame: &Path) {
     let lines: Vec<&str> = err.lines().collect();
     assert_eq!(lines.len(), 1, "one line expected, got:\n{err}");
     let name = blame.file_name().unwrap().to_string_lossy();
-    assert!(lines[0].contains(&*name), "the error must name {name}: {err}");
+    assert!(
+        lines[0].contains(&*name),
+        "the error must name {name}: {err}"
+    );
     assert!(!err.contains("panicked"), "{err}");
-    assert!(!out.join("report.json").exists(), "no partial report may be left");
-    assert_eq!(fs::read(design).unwrap_or_default(), before_d, "design touched");
+    assert!(
+        !out.join("report.json").exists(),
+        "no partial report may be left"
+    );
+    assert_eq!(
+        fs::read(design).unwrap_or_default(),
+        before_d,
+        "design touched"
+    );
     assert_eq!(fs::read(scan).unwrap_or_default(), before_s, "scan touched");
 }
 
 fn good_las(dir: &Path) -> PathBuf {
-    let pts: Vec<_> = (0..2000).map(|i| nalgebra::Point3::new((i % 40) as f64 * 0.1, (i / 40) as f64 * 0.1, 0.0)).collect();
+    let pts: Vec<_> = (0..2000)
+        .map(|i| nalgebra::Point3::new((i % 40) as f64 * 0.1, (i / 40) as f64 * 0.1, 0.0))
+        .collect();
     let p = dir.join("good.las");
     plumb::write::las::write_las(&p, &pts, None, false).unwrap();
     p
@@ -103,7 +116,11 @@ fn malformed_designs_exit_2_with_one_line() {
 fn surfaces_and_repair_reject_bad_files() {
     let d = tempfile::tempdir().unwrap();
     let empty = write(d.path(), "empty.obj", b"");
-    let a = plumb().args(["surfaces", "--design"]).arg(&empty).assert().code(2);
+    let a = plumb()
+        .args(["surfaces", "--design"])
+        .arg(&empty)
+        .assert()
+        .code(2);
     assert!(String::from_utf8_lossy(&a.get_output().stderr).contains("empty.obj"));
     let out = d.path().join("out.obj");
     let a = plumb().arg("repair").arg(&empty).arg(&out).assert().code(2);
@@ -113,6 +130,9 @@ fn surfaces_and_repair_reject_bad_files() {
 
 #[test]
 fn usage_errors_exit_2() {
-    plumb().args(["check", "--design", "a.obj"]).assert().code(2);
+    plumb()
+        .args(["check", "--design", "a.obj"])
+        .assert()
+        .code(2);
     plumb().args(["frobnicate"]).assert().code(2);
 }

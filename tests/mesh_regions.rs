@@ -10,14 +10,20 @@ use plumb::synth::{artefact_mesh, thesis_case, Pose};
 fn artefact_meshes_segment_into_the_true_region_count() {
     for k in 0..=4u8 {
         let case = thesis_case(k);
-        for (name, pose) in [("random", Pose::random()), ("georef", Pose::georeferenced())] {
+        for (name, pose) in [
+            ("random", Pose::random()),
+            ("georef", Pose::georeferenced()),
+        ] {
             let (mesh, stats) = artefact_mesh(&case.built, &pose, 11 + k as u64);
             let naive = coplanar_regions(&mesh, &SegmentOptions::default()).len();
             let (fixed, rs) = repair(&mesh, &RepairOptions::default());
             let regions = coplanar_regions(&fixed, &SegmentOptions::default()).len();
             println!("case {k} {name}: {regions} regions after repair ({naive} before; truth {}); {rs}; artefacts {stats:?}", case.truth.mesh_regions);
             assert_eq!(regions, case.truth.mesh_regions, "case {k} {name}");
-            assert_ne!(naive, case.truth.mesh_regions, "the artefacts must matter (case {k} {name})");
+            assert_ne!(
+                naive, case.truth.mesh_regions,
+                "the artefacts must matter (case {k} {name})"
+            );
         }
     }
 }
@@ -29,8 +35,20 @@ fn plumb_surfaces_on_a_scan_mesh_lists_its_regions() {
     let (mesh, _) = artefact_mesh(&case.built, &Pose::random(), 5);
     let path = d.path().join("scan.ply");
     plumb::write::write_ply_mesh(&path, &mesh, None).unwrap();
-    let out = assert_cmd::Command::cargo_bin("plumb").unwrap().args(["surfaces", "--json", "--design"]).arg(&path).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = assert_cmd::Command::cargo_bin("plumb")
+        .unwrap()
+        .args(["surfaces", "--json", "--design"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(v["surfaces"].as_array().unwrap().len(), case.truth.mesh_regions);
+    assert_eq!(
+        v["surfaces"].as_array().unwrap().len(),
+        case.truth.mesh_regions
+    );
 }

@@ -219,7 +219,7 @@ fn ascii_and_big_endian_ply_by_hand() {
         b.extend(y.to_be_bytes());
         b.extend(z.to_be_bytes());
         b.extend((i as u16).to_be_bytes());
-        b.extend(std::iter::repeat(0xAB).take(i));
+        b.extend(std::iter::repeat_n(0xAB, i));
     }
     b.extend(3i32.to_be_bytes());
     for v in [2u32, 1, 0] {
@@ -541,7 +541,7 @@ fn malformed_ply() {
     let dir = tempfile::tempdir().unwrap();
     let head = "ply\nformat binary_little_endian 1.0\nelement vertex 10\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
     let mut b = head.as_bytes().to_vec();
-    b.extend(std::iter::repeat(0u8).take(12 * 6 + 5));
+    b.extend(std::iter::repeat_n(0u8, 12 * 6 + 5));
     let p = write_file(dir.path(), "trunc.ply", &b);
     // Fixed-size records: the shortfall is found from the file size before reading.
     let e = err_text(&p, open_all(&p));
@@ -552,7 +552,7 @@ fn malformed_ply() {
     // Variable-size faces pass the size check and run out in the middle of a face.
     let mesh_head = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n";
     let mut b = mesh_head.as_bytes().to_vec();
-    b.extend(std::iter::repeat(0u8).take(36));
+    b.extend(std::iter::repeat_n(0u8, 36));
     b.extend([3, 0, 0, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0]);
     b.extend([3, 0, 0, 0, 0, 1]);
     b.extend([0, 0]);

@@ -465,7 +465,10 @@ fn open_tiny(mp: &MultiPolygon<f64>) -> MultiPolygon<f64> {
             .into_iter()
             .map(|p| {
                 let (ext, holes) = p.into_inner();
-                Polygon::new(drop_collinear(&ext), holes.iter().map(drop_collinear).collect())
+                Polygon::new(
+                    drop_collinear(&ext),
+                    holes.iter().map(drop_collinear).collect(),
+                )
             })
             .collect(),
     )
@@ -485,7 +488,11 @@ fn drop_collinear(ring: &LineString<f64>) -> LineString<f64> {
             let (a, b, c) = (pts[(i + n - 1) % n], pts[i], pts[(i + 1) % n]);
             let (ux, uy, vx, vy) = (b.x - a.x, b.y - a.y, c.x - a.x, c.y - a.y);
             let len = (vx * vx + vy * vy).sqrt();
-            let off = if len > 0.0 { (ux * vy - uy * vx).abs() / len } else { (ux * ux + uy * uy).sqrt() };
+            let off = if len > 0.0 {
+                (ux * vy - uy * vx).abs() / len
+            } else {
+                (ux * ux + uy * uy).sqrt()
+            };
             if off < 1e-7 {
                 pts.remove(i);
                 changed = true;

@@ -356,6 +356,9 @@ const CAP: u8 = 2;
 const UNLABELED: i32 = -1;
 const EXTERIOR: i32 = 0;
 
+/// An element's filled solid: its bbox and k-DOP half-spaces `d·p <= off`.
+type Fill = (Aabb, Vec<(Vector3<f64>, f64)>);
+
 /// Zones derived from the design on a voxel grid, and the grid to classify points with.
 ///
 /// 1. Each element is voxelised FILLED: as the intersection of the half-spaces bounding it along
@@ -381,7 +384,7 @@ pub struct DerivedZones {
     cells: Vec<u8>,
     labels: Vec<i32>,
     /// Each element's filled solid (bbox, k-DOP half-spaces `d·p <= off`), for exact tests.
-    fills: Vec<(Aabb, Vec<(Vector3<f64>, f64)>)>,
+    fills: Vec<Fill>,
 }
 
 impl DerivedZones {
@@ -419,7 +422,10 @@ impl DerivedZones {
     }
 
     fn in_fill(&self, p: &Point3<f64>) -> bool {
-        self.fills.iter().any(|(b, planes)| b.inflated(1e-6).contains(p) && planes.iter().all(|(d, off)| d.dot(&p.coords) < off - 1e-6))
+        self.fills.iter().any(|(b, planes)| {
+            b.inflated(1e-6).contains(p)
+                && planes.iter().all(|(d, off)| d.dot(&p.coords) < off - 1e-6)
+        })
     }
 
     fn label_of(&self, c: usize) -> Option<usize> {
@@ -440,14 +446,21 @@ impl DerivedZones {
             for dj in -2..=2i64 {
                 for di in -2..=2i64 {
                     let (i, j, k) = (c[0] + di, c[1] + dj, c[2] + dk);
-                    if i < 0 || j < 0 || k < 0 || i >= self.n[0] as i64 || j >= self.n[1] as i64 || k >= self.n[2] as i64 {
+                    if i < 0
+                        || j < 0
+                        || k < 0
+                        || i >= self.n[0] as i64
+                        || j >= self.n[1] as i64
+                        || k >= self.n[2] as i64
+                    {
                         continue;
                     }
                     let idx = self.idx(i as usize, j as usize, k as usize);
                     if self.cells.get(idx).copied() != Some(EMPTY) {
                         continue;
                     }
-                    let centre = self.origin + Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * self.h;
+                    let centre = self.origin
+                        + Vector3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * self.h;
                     let d = centre - p;
                     if d.dot(n) <= 0.0 {
                         continue;
@@ -506,7 +519,11 @@ pub fn derive_zones(design: &Design, opts: &DeriveOptions) -> DerivedZones {
         n,
         cells: vec![EMPTY; total],
         labels: vec![UNLABELED; total],
-        fills: design.elements.iter().map(|e| (e.bbox(), kdop_planes(&e.mesh))).collect(),
+        fills: design
+            .elements
+            .iter()
+            .map(|e| (e.bbox(), kdop_planes(&e.mesh)))
+            .collect(),
     };
     for e in &design.elements {
         rasterise_kdop(&mut g, &e.mesh);

@@ -1,9 +1,11 @@
 //! Registration of the scan to the design: coarse alignment, then robust point-to-plane ICP.
 //!
 //! No initial pose is needed: [`coarse`] levels the scan, proposes yaw candidates from normal
-//! azimuths and translations from plane-offset histograms; each candidate gets a short wide ICP
-//! and the best inlier score wins; [`icp`] then refines it with a shrinking robust scale so that
-//! surfaces built elsewhere do not drag the alignment. Every step is deterministic: parallel
+//! azimuths and translations from plane-offset histograms; each candidate gets a short wide ICP.
+//! The best few are refined ([`icp()`] with a shrinking robust scale, then a move onto the
+//! dominant residual mode per axis and a tight ICP, so that a building that grew aligns on its
+//! unchanged faces instead of half-way) and ranked by how many design surfaces the scan then
+//! supports, which separates a near-symmetric plan from its 180° twin. Every step is deterministic: parallel
 //! work is collected in order and summed sequentially.
 
 pub mod coarse;
@@ -137,11 +139,16 @@ pub fn register(
     let (coarse_p, coarse_n) = pick(&stride(scan.len(), opts.coarse_points.max(10)));
     let tree = Knn::new(&target.points);
 
-    let (candidates, tried) = coarse_search(&fine_p, &fine_n, &coarse_p, &coarse_n, target, &tree, opts);
+    let (candidates, tried) =
+        coarse_search(&fine_p, &fine_n, &coarse_p, &coarse_n, target, &tree, opts);
     // Near-symmetric plans leave several coarse candidates close; a fine fit of each (on a
     // smaller subsample) separates them by how many points land within a centimetre.
     let (mid_p, mid_n) = pick(&stride(scan.len(), opts.icp_points.clamp(10, 20_000)));
-    let tight_gate = Gate { dist: 0.01, slack: opts.fine.search_slack, angle_deg: opts.score_angle_deg };
+    let tight_gate = Gate {
+        dist: 0.01,
+        slack: opts.fine.search_slack,
+        angle_deg: opts.score_angle_deg,
+    };
     // Ranked by how many design surfaces the scan supports, then by inlier fraction: a nearly
     // symmetric building turned 180° can put as many points on the design as the right pose
     // (its big walls coincide either way), but only the right pose puts its small faces —
@@ -152,15 +159,22 @@ pub fn register(
         let (fit, _) = inlier_stats(&mid_p, &mid_n, target, &tree, &t, &tight_gate);
         let support = surface_support(&mid_p, &mid_n, target, &tree, &t, &tight_gate);
         let key = (support, fit);
-        if std::env::var("PLUMB_DEBUG").is_ok() {
-            eprintln!("candidate yaw {:.3}° support {support} fit {fit:.4} t {:?}", t.rotation.euler_angles().2.to_degrees(), t.translation.vector.as_slice());
-        }
-        if best.as_ref().is_none_or(|(bk, _)| key.0 > bk.0 || (key.0 == bk.0 && key.1 > bk.1 + 1e-12)) {
+        if best
+            .as_ref()
+            .is_none_or(|(bk, _)| key.0 > bk.0 || (key.0 == bk.0 && key.1 > bk.1 + 1e-12))
+        {
             best = Some((key, t));
         }
     }
     let start = best.map_or_else(Isometry3::identity, |b| b.1);
-    let fine = icp(&fine_p, &fine_n, target, &tree, start, &tight_params(&opts.fine));
+    let fine = icp(
+        &fine_p,
+        &fine_n,
+        target,
+        &tree,
+        start,
+        &tight_params(&opts.fine),
+    );
     let dist = fine.scale.max(opts.fine.scale_floor);
     let (fitness, rmse) = inlier_stats(
         &scan.positions,
@@ -265,7 +279,10 @@ fn coarse_search(
     scored.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.total_cmp(&b.1)));
     let mut out: Vec<Isometry3<f64>> = Vec::new();
     for (_, _, t) in scored {
-        let dup = out.iter().any(|o| o.rotation.angle_to(&t.rotation) < 1f64.to_radians() && (o.translation.vector - t.translation.vector).norm() < 0.05);
+        let dup = out.iter().any(|o| {
+            o.rotation.angle_to(&t.rotation) < 1f64.to_radians()
+                && (o.translation.vector - t.translation.vector).norm() < 0.05
+        });
         if !dup {
             out.push(t);
         }
@@ -274,12 +291,26 @@ fn coarse_search(
 }
 
 /// Number of design surfaces that at least three scan points land on within `gate`.
-fn surface_support(p: &[Point3<f64>], n: &[Vector3<f64>], target: &Target, tree: &Knn, t: &Isometry3<f64>, gate: &Gate) -> usize {
+fn surface_support(
+    p: &[Point3<f64>],
+    n: &[Vector3<f64>],
+    target: &Target,
+    tree: &Knn,
+    t: &Isometry3<f64>,
+    gate: &Gate,
+) -> usize {
     let cos_min = gate.angle_deg.to_radians().cos();
     let mut hits: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
     for (s, sn) in p.iter().zip(n) {
         let x = t * s;
-        if let Some((r, j)) = correspond(tree, target, &x, &(t.rotation * sn), gate.dist + gate.slack, cos_min) {
+        if let Some((r, j)) = correspond(
+            tree,
+            target,
+            &x,
+            &(t.rotation * sn),
+            gate.dist + gate.slack,
+            cos_min,
+        ) {
             if r.abs() <= gate.dist {
                 if let Some(&sid) = target.surface.get(j) {
                     *hits.entry(sid).or_default() += 1;
@@ -293,7 +324,11 @@ fn surface_support(p: &[Point3<f64>], n: &[Vector3<f64>], target: &Target, tree:
 /// ICP settings for the last, tight stage: the scale starts at a few centimetres and only
 /// shrinks, so faces built elsewhere keep zero weight.
 fn tight_params(fine: &IcpParams) -> IcpParams {
-    IcpParams { scale_start: 0.03, scale_decay: 0.8, ..*fine }
+    IcpParams {
+        scale_start: 0.03,
+        scale_decay: 0.8,
+        ..*fine
+    }
 }
 
 /// Fine ICP from `init`, then a move to the dominant mode of the residuals along each design
@@ -304,7 +339,14 @@ fn tight_params(fine: &IcpParams) -> IcpParams {
 /// them, a few centimetres off everything. Per axis, the displacements of the points whose
 /// normals face that axis then form two peaks; moving onto the larger one and refitting with a
 /// tight scale aligns the scan on the faces that did not move.
-fn settle(p: &[Point3<f64>], n: &[Vector3<f64>], target: &Target, tree: &Knn, init: Isometry3<f64>, opts: &RegisterOptions) -> Isometry3<f64> {
+fn settle(
+    p: &[Point3<f64>],
+    n: &[Vector3<f64>],
+    target: &Target,
+    tree: &Knn,
+    init: Isometry3<f64>,
+    opts: &RegisterOptions,
+) -> Isometry3<f64> {
     const RANGE: f64 = 0.15;
     const BIN: f64 = 0.005;
     let t = icp(p, n, target, tree, init, &opts.fine).transform;
@@ -315,8 +357,13 @@ fn settle(p: &[Point3<f64>], n: &[Vector3<f64>], target: &Target, tree: &Knn, in
         let mut hist = vec![0usize; nb];
         for (s, sn) in p.iter().zip(n) {
             let x = t * s;
-            let Some((r, j)) = correspond(tree, target, &x, &(t.rotation * sn), RANGE, cos_min) else { continue };
-            let Some(nq) = target.normals.get(j) else { continue };
+            let Some((r, j)) = correspond(tree, target, &x, &(t.rotation * sn), RANGE, cos_min)
+            else {
+                continue;
+            };
+            let Some(nq) = target.normals.get(j) else {
+                continue;
+            };
             let c = nq.dot(&axis);
             if c.abs() < 0.95 || r.abs() >= RANGE {
                 continue;
@@ -324,8 +371,14 @@ fn settle(p: &[Point3<f64>], n: &[Vector3<f64>], target: &Target, tree: &Knn, in
             let d = r * c.signum();
             hist[(((d + RANGE) / BIN) as usize).min(nb - 1)] += 1;
         }
-        let win = |b: usize| hist[b.saturating_sub(1)..(b + 2).min(nb)].iter().sum::<usize>();
-        let Some(peak) = (0..nb).max_by_key(|&b| (win(b), usize::MAX - b.abs_diff(nb / 2))) else { continue };
+        let win = |b: usize| {
+            hist[b.saturating_sub(1)..(b + 2).min(nb)]
+                .iter()
+                .sum::<usize>()
+        };
+        let Some(peak) = (0..nb).max_by_key(|&b| (win(b), usize::MAX - b.abs_diff(nb / 2))) else {
+            continue;
+        };
         let d = -RANGE + (peak as f64 + 0.5) * BIN;
         if d.abs() > 2.0 * BIN {
             shift -= axis * d;

@@ -22,8 +22,15 @@ fn row(r: &SurfaceReport) -> String {
     let s = &r.design;
     let f = |x: Option<f64>| x.map(|v| format!("{v}")).unwrap_or_default();
     let side = |a: Option<[Option<f64>; 2]>, i: usize| f(a.and_then(|a| a[i]));
-    let status = serde_json::to_value(r.status).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
-    let kind = s.zone_kind.and_then(|k| serde_json::to_value(k).ok()).and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
+    let status = serde_json::to_value(r.status)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default();
+    let kind = s
+        .zone_kind
+        .and_then(|k| serde_json::to_value(k).ok())
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default();
     let cells = [
         quote(&s.id),
         quote(&s.element),

@@ -172,7 +172,12 @@ impl Summary {
     /// Counts the surfaces' statuses.
     pub fn from_surfaces(surfaces: &[SurfaceReport], unmatched_regions: usize) -> Summary {
         let count = |st: Status| surfaces.iter().filter(|s| s.status == st).count();
-        let out = |k: ZoneKind| surfaces.iter().filter(|s| s.status == Status::OutOfLimits && s.design.zone_kind == Some(k)).count();
+        let out = |k: ZoneKind| {
+            surfaces
+                .iter()
+                .filter(|s| s.status == Status::OutOfLimits && s.design.zone_kind == Some(k))
+                .count()
+        };
         let out_of_limits = count(Status::OutOfLimits);
         Summary {
             surfaces: surfaces.len(),

@@ -355,7 +355,7 @@ fn grow(
             for &g in adj.of(v) {
                 let gi = g as usize;
                 let same_group =
-                    group.map_or(true, |gr| mesh.faces.get(gi).is_some_and(|f| f.group == gr));
+                    group.is_none_or(|gr| mesh.faces.get(gi).is_some_and(|f| f.group == gr));
                 if owner[gi] == u32::MAX
                     && queued[gi] != id
                     && faces[gi].is_some()
@@ -382,11 +382,18 @@ fn grow(
 /// or the T-junction left where repair dropped a sliver; two coplanar faces that only touch at
 /// a corner (two beam undersides meeting at a column corner) stay apart, as they are apart in
 /// the building.
-fn touch_along_segment(mesh: &Mesh, a: &crate::mesh::Face, b: Option<&crate::mesh::Face>, v: u32) -> bool {
+fn touch_along_segment(
+    mesh: &Mesh,
+    a: &crate::mesh::Face,
+    b: Option<&crate::mesh::Face>,
+    v: u32,
+) -> bool {
     let Some(b) = b else { return false };
     let dirs = |f: &crate::mesh::Face| -> Vec<Vector3<f64>> {
         let n = f.vertices.len();
-        let Some(k) = f.vertices.iter().position(|&x| x == v) else { return Vec::new() };
+        let Some(k) = f.vertices.iter().position(|&x| x == v) else {
+            return Vec::new();
+        };
         let p = mesh.positions[v as usize];
         [f.vertices[(k + 1) % n], f.vertices[(k + n - 1) % n]]
             .iter()
@@ -868,7 +875,10 @@ mod tests {
         let m = two_boxes_with_bridge(p(1.5, -1e-4, 1.));
         let before = coplanar_regions(&m, &opts());
         assert_eq!(before.len(), 12);
-        assert!(before.iter().all(|r| r.area < 1.0 + 1e-3), "tops must not merge");
+        assert!(
+            before.iter().all(|r| r.area < 1.0 + 1e-3),
+            "tops must not merge"
+        );
         let (fixed, stats) = repair(&m, &RepairOptions::default());
         assert_eq!(stats.dropped_sliver, 1);
         let after = coplanar_regions(&fixed, &opts());

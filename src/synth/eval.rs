@@ -68,8 +68,21 @@ pub fn evaluate(report: &Report, truth: &Truth) -> Evaluation {
             .iter()
             .enumerate()
             .filter(|(i, r)| !used[*i] && r.design.element == t.element)
-            .filter(|(_, r)| (0..3).map(|k| r.design.normal[k] * t.normal[k]).sum::<f64>() > 0.999)
-            .map(|(i, r)| (i, (0..3).map(|k| (r.design.centroid[k] - t.centroid[k]).powi(2)).sum::<f64>().sqrt()))
+            .filter(|(_, r)| {
+                (0..3)
+                    .map(|k| r.design.normal[k] * t.normal[k])
+                    .sum::<f64>()
+                    > 0.999
+            })
+            .map(|(i, r)| {
+                (
+                    i,
+                    (0..3)
+                        .map(|k| (r.design.centroid[k] - t.centroid[k]).powi(2))
+                        .sum::<f64>()
+                        .sqrt(),
+                )
+            })
             .filter(|(_, d)| *d < 1e-3)
             .min_by(|a, b| a.1.total_cmp(&b.1));
         if let Some((i, _)) = best {
@@ -77,15 +90,26 @@ pub fn evaluate(report: &Report, truth: &Truth) -> Evaluation {
             pair[ti] = Some(i);
         }
     }
-    let unpaired = truth.surfaces.iter().zip(&pair).filter(|(_, p)| p.is_none()).map(|(t, _)| t.id.clone()).collect();
+    let unpaired = truth
+        .surfaces
+        .iter()
+        .zip(&pair)
+        .filter(|(_, p)| p.is_none())
+        .map(|(t, _)| t.id.clone())
+        .collect();
 
     let (mut rot, mut tr) = (f64::NAN, f64::NAN);
     if let Some(tt) = &truth.scan_to_design {
-        let e = mat(&report.registration.transform) * mat(tt).try_inverse().unwrap_or_else(Matrix4::identity);
+        let e = mat(&report.registration.transform)
+            * mat(tt).try_inverse().unwrap_or_else(Matrix4::identity);
         let r = e.fixed_view::<3, 3>(0, 0);
         // atan2 of the skew and symmetric parts: acos of the trace loses small angles to the
         // report's rounding of the matrix entries.
-        let skew = nalgebra::Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) * 0.5;
+        let skew = nalgebra::Vector3::new(
+            r[(2, 1)] - r[(1, 2)],
+            r[(0, 2)] - r[(2, 0)],
+            r[(1, 0)] - r[(0, 1)],
+        ) * 0.5;
         rot = skew.norm().atan2((r.trace() - 1.0) / 2.0).to_degrees();
         let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
         for t in &truth.surfaces {
@@ -96,7 +120,11 @@ pub fn evaluate(report: &Report, truth: &Truth) -> Evaluation {
         }
         tr = 0.0;
         for c in 0..8 {
-            let p = Point3::new(if c & 1 == 0 { lo[0] } else { hi[0] }, if c & 2 == 0 { lo[1] } else { hi[1] }, if c & 4 == 0 { lo[2] } else { hi[2] });
+            let p = Point3::new(
+                if c & 1 == 0 { lo[0] } else { hi[0] },
+                if c & 2 == 0 { lo[1] } else { hi[1] },
+                if c & 4 == 0 { lo[2] } else { hi[2] },
+            );
             let q = e.transform_point(&p);
             tr = f64::max(tr, (q - p).norm());
         }
@@ -130,7 +158,9 @@ pub fn evaluate(report: &Report, truth: &Truth) -> Evaluation {
                 _ => {}
             }
         }
-        let Some(r) = p.map(|i| &report.surfaces[i]) else { continue };
+        let Some(r) = p.map(|i| &report.surfaces[i]) else {
+            continue;
+        };
         let visible = built && t.visible_fraction > 0.5;
         if visible {
             ev.visible += 1;
@@ -145,7 +175,9 @@ pub fn evaluate(report: &Report, truth: &Truth) -> Evaluation {
             ev.false_alarms.push(t.id.clone());
         }
         if visible && t.foul > 0 && !out {
-            let clear = t.delta.is_some_and(|d| (0..2).any(|k| beyond_limit(t.design_dims[k], d[k]) >= 0.01));
+            let clear = t
+                .delta
+                .is_some_and(|d| (0..2).any(|k| beyond_limit(t.design_dims[k], d[k]) >= 0.01));
             if matches!(r.status, Status::Undecidable | Status::InsufficientCoverage) {
                 ev.abstained.push(t.id.clone());
             }

@@ -2,7 +2,10 @@
 //! format and `truth.json`. Used by the demo, the integration tests, the benches and
 //! `fixtures/`.
 
-use super::{artefact_mesh, design_mesh, sample_scan, thesis_case, zones_mesh, Case, Pose, ScanOptions, Truth, TruthSummary};
+use super::{
+    artefact_mesh, design_mesh, sample_scan, thesis_case, zones_mesh, Case, Pose, ScanOptions,
+    Truth, TruthSummary,
+};
 use crate::error::{Error, Result};
 use crate::geom::Point3;
 use std::path::{Path, PathBuf};
@@ -61,13 +64,27 @@ pub struct CaseFiles {
 }
 
 /// Writes `case` into `dir` with its as-built captured in `kind` from `pose`.
-pub fn write_case(dir: &Path, case: &Case, pose: &Pose, kind: ScanKind, scan: &ScanOptions) -> Result<CaseFiles> {
+pub fn write_case(
+    dir: &Path,
+    case: &Case,
+    pose: &Pose,
+    kind: ScanKind,
+    scan: &ScanOptions,
+) -> Result<CaseFiles> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let design = dir.join("design.obj");
     let zones = dir.join("zones.obj");
     crate::write::write_obj(&design, &design_mesh(&case.design))?;
     crate::write::write_obj(&zones, &zones_mesh(&case.design))?;
-    let scan_path = dir.join(format!("scan{}.{}", if kind == ScanKind::MeshPly { "_mesh" } else { "" }, kind.extension()));
+    let scan_path = dir.join(format!(
+        "scan{}.{}",
+        if kind == ScanKind::MeshPly {
+            "_mesh"
+        } else {
+            ""
+        },
+        kind.extension()
+    ));
     let truth = if kind.is_mesh() {
         let (mesh, _) = artefact_mesh(&case.built, pose, scan.seed);
         match kind {
@@ -81,9 +98,19 @@ pub fn write_case(dir: &Path, case: &Case, pose: &Pose, kind: ScanKind, scan: &S
         case.truth.clone().with_scan(&sampled)
     };
     let truth_path = dir.join("truth.json");
-    let text = serde_json::to_string_pretty(&truth).map_err(|e| Error::Usage(format!("cannot serialise the truth: {e}")))?;
-    crate::write::atomic_write(&truth_path, |w| std::io::Write::write_all(w, text.as_bytes()))?;
-    Ok(CaseFiles { design, zones, scan: scan_path, truth_path, truth: truth.summary.clone(), full_truth: truth })
+    let text = serde_json::to_string_pretty(&truth)
+        .map_err(|e| Error::Usage(format!("cannot serialise the truth: {e}")))?;
+    crate::write::atomic_write(&truth_path, |w| {
+        std::io::Write::write_all(w, text.as_bytes())
+    })?;
+    Ok(CaseFiles {
+        design,
+        zones,
+        scan: scan_path,
+        truth_path,
+        truth: truth.summary.clone(),
+        full_truth: truth,
+    })
 }
 
 fn write_points(path: &Path, pts: &[Point3<f64>], kind: ScanKind) -> Result<()> {
@@ -105,6 +132,11 @@ fn write_points(path: &Path, pts: &[Point3<f64>], kind: ScanKind) -> Result<()> 
 /// clutter and a ground ring, written as LAZ.
 pub fn write_thesis_case(dir: &Path, k: u8, seed: u64) -> Result<CaseFiles> {
     let case = thesis_case(k);
-    let opts = ScanOptions { clutter: true, ground: true, seed, ..ScanOptions::default() };
+    let opts = ScanOptions {
+        clutter: true,
+        ground: true,
+        seed,
+        ..ScanOptions::default()
+    };
     write_case(dir, &case, &Pose::random(), ScanKind::Laz, &opts)
 }

@@ -1,11 +1,11 @@
 //! The truth of a case: visible design surfaces, their as-built counterparts, deltas, zones.
 
-use std::collections::BTreeMap;
 use super::building::{to_m, Building};
 use super::grid::{axis_normal, contract_axes, plane_axes, CellGrid};
 use super::pose::Pose;
 use crate::geom::iso_to_rows;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// Absolute tolerance on a side length, m.
 pub const LIMIT_ABS: f64 = 0.10;
@@ -233,10 +233,13 @@ pub fn zone_of_surface(b: &Building, s: &SkinSurface) -> (Option<String>, Option
         let area = (r[0][1] - r[0][0]) * (r[1][1] - r[1][0]);
         *votes.entry(zone_of(b, c, normal)).or_default() += area;
     }
-    let best = votes.iter().fold(None::<(&(Option<String>, Option<String>), f64)>, |acc, (k, &w)| match acc {
-        Some((_, bw)) if bw >= w - 1e-12 => acc,
-        _ => Some((k, w)),
-    });
+    let best = votes.iter().fold(
+        None::<(&(Option<String>, Option<String>), f64)>,
+        |acc, (k, &w)| match acc {
+            Some((_, bw)) if bw >= w - 1e-12 => acc,
+            _ => Some((k, w)),
+        },
+    );
     best.map(|(k, _)| k.clone()).unwrap_or((None, None))
 }
 
