@@ -7,18 +7,42 @@ use plumb::synth::{design_mesh, thesis_case, zones_mesh, TruthSurface};
 use serde_json::Value;
 
 fn surfaces_json(args: &[&std::ffi::OsStr]) -> Value {
-    let out = Command::cargo_bin("plumb").unwrap().arg("surfaces").arg("--json").args(args).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::cargo_bin("plumb")
+        .unwrap()
+        .arg("surfaces")
+        .arg("--json")
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
 fn pair<'a>(t: &TruthSurface, got: &'a [Value]) -> Option<&'a Value> {
     got.iter().find(|s| {
-        let n: Vec<f64> = s["normal"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
-        let c: Vec<f64> = s["centroid"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        let n: Vec<f64> = s["normal"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let c: Vec<f64> = s["centroid"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
         s["element"] == t.element.as_str()
             && (0..3).map(|k| n[k] * t.normal[k]).sum::<f64>() > 0.999
-            && (0..3).map(|k| (c[k] - t.centroid[k]).powi(2)).sum::<f64>().sqrt() < 1e-3
+            && (0..3)
+                .map(|k| (c[k] - t.centroid[k]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+                < 1e-3
     })
 }
 
@@ -40,19 +64,31 @@ fn thesis_design_surfaces_equal_the_truth() {
             }
             let v = surfaces_json(&args);
             let got = v["surfaces"].as_array().unwrap();
-            assert_eq!(got.len(), truth.surfaces.len(), "case {k} zones {with_zones}: surface count");
+            assert_eq!(
+                got.len(),
+                truth.surfaces.len(),
+                "case {k} zones {with_zones}: surface count"
+            );
             assert_eq!(v["elements"].as_array().unwrap().len(), 20);
             let mut worst: f64 = 0.0;
             for t in &truth.surfaces {
                 let s = pair(t, got).unwrap_or_else(|| panic!("case {k}: no surface for {}", t.id));
                 for i in 0..2 {
-                    worst = worst.max((s["design_dims_m"][i].as_f64().unwrap() - t.design_dims[i]).abs());
+                    worst = worst
+                        .max((s["design_dims_m"][i].as_f64().unwrap() - t.design_dims[i]).abs());
                 }
                 let kind = s["zone_kind"].as_str().map(str::to_string);
-                assert_eq!(kind, t.zone_kind, "case {k} zones {with_zones}: zone kind of {}", t.id);
+                assert_eq!(
+                    kind, t.zone_kind,
+                    "case {k} zones {with_zones}: zone kind of {}",
+                    t.id
+                );
             }
             assert!(worst <= 1e-3, "case {k}: worst dims error {worst} m");
-            println!("case {k} zones {with_zones}: {} surfaces, worst dims error {worst:.1e} m", got.len());
+            println!(
+                "case {k} zones {with_zones}: {} surfaces, worst dims error {worst:.1e} m",
+                got.len()
+            );
         }
     }
 }
