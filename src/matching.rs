@@ -346,7 +346,7 @@ fn direct_matches(
         for &(_, h) in &cand {
             hist[(((h + opts.max_offset) / BIN) as usize).min(nb - 1)] += 1;
         }
-        // The 3-bin window nearest the design plane that holds a tenth of the points the
+        // The 3-bin window nearest the design plane that holds a share of the points the
         // face would give if fully seen: the face itself, not a bigger parallel face behind it.
         let score = |b: usize| {
             hist[b.saturating_sub(1)..(b + 2).min(nb)]
@@ -355,7 +355,10 @@ fn direct_matches(
         };
         let centre = |b: usize| -opts.max_offset + (b as f64 + 0.5) * BIN;
         let expected = f.s.area / (spacing * spacing);
-        let need = (0.1 * expected).max(opts.min_points as f64) as usize;
+        // Within the narrow window of a located element a twentieth suffices: most of a
+        // strip's points lie on the crease with its wall and belong to the wall.
+        let share = if known.is_some() { 0.05 } else { 0.1 };
+        let need = (share * expected).max(opts.min_points as f64) as usize;
         let local_max = |b: usize| {
             score(b) >= score(b.saturating_sub(1)) && score(b) >= score((b + 1).min(nb - 1))
         };

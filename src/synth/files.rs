@@ -129,13 +129,15 @@ fn write_points(path: &Path, pts: &[Point3<f64>], kind: ScanKind) -> Result<()> 
 }
 
 /// The demo's case: thesis variant `k`, scanned from a random pose with noise, outliers,
-/// clutter and a ground ring, written as LAZ.
+/// clutter and a ground ring, 1.5 M points (about 1.5 cm spacing, what a TLS scan of a room
+/// gives after thinning), written as LAZ.
 pub fn write_thesis_case(dir: &Path, k: u8, seed: u64) -> Result<CaseFiles> {
     let case = thesis_case(k);
     let opts = ScanOptions {
         clutter: true,
         ground: true,
         seed,
+        target_points: 1_500_000,
         ..ScanOptions::default()
     };
     write_case(dir, &case, &Pose::random(), ScanKind::Laz, &opts)
