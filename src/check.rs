@@ -333,7 +333,9 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
             points_used: registered.len() as u64,
         },
         registration: report::RegistrationInfo {
-            transform: iso_to_rows(&reg.transform).map(|r| r.map(report::r6)),
+            // Full precision: the rotation applies to georeferenced scan coordinates (~10^6 m),
+            // where rounding an entry to 1e-7 would move the building by decimetres.
+            transform: iso_to_rows(&reg.transform),
             rmse_m: report::r6(reg.rmse_m),
             fitness: report::r6(reg.fitness),
             iterations: reg.iterations,

@@ -519,6 +519,7 @@ fn measure_one(
         .filter(|p| fit.plane.signed_distance(p).abs() <= (4.0 * fit.rms).max(0.01))
         .map(|p| frame.to_2d(p))
         .collect();
+    let pts2 = near_patches(s, pts2, opts.spacing);
     let offset = centroid_offset(s, &fit);
     let ctx = EndContext {
         s,
@@ -556,6 +557,78 @@ fn measure_one(
         uncertainty: unc,
         ends,
     })
+}
+
+/// How far from its design polygon a patch of a surface's points may start, metres: a strip
+/// built a few centimetres off still touches it; the same element's other strip on the far
+/// side of a wall (0.2 m away, coplanar) does not.
+const PATCH_REACH: f64 = 0.1;
+
+/// The points in patches (connected on a grid of a few spacings) that reach the design
+/// polygon. Matching may hand a surface coplanar points of another face of the same plane —
+/// a column's second strip beyond the wall, the next beam's underside beyond a column — and
+/// those would stretch its sides to the far patch. Occlusion splits a face into patches too,
+/// but each of those still overlaps the design polygon. With no patch near, all are kept.
+fn near_patches(s: &Surface, pts: Vec<Point2<f64>>, spacing: f64) -> Vec<Point2<f64>> {
+    let cell = (2.5 * spacing).max(0.03);
+    let key = |p: &Point2<f64>| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
+    let mut cells: std::collections::HashMap<(i64, i64), usize> = std::collections::HashMap::new();
+    for p in &pts {
+        let n = cells.len();
+        cells.entry(key(p)).or_insert(n);
+    }
+    // Union-find over occupied cells, 8-connected.
+    let mut parent: Vec<usize> = (0..cells.len()).collect();
+    fn find(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    for (&(x, y), &i) in &cells {
+        for (dx, dy) in [(1, 0), (0, 1), (1, 1), (1, -1)] {
+            if let Some(&j) = cells.get(&(x + dx, y + dy)) {
+                let (a, b) = (find(&mut parent, i), find(&mut parent, j));
+                if a != b {
+                    parent[a.max(b)] = a.min(b);
+                }
+            }
+        }
+    }
+    let mut near = vec![false; cells.len()];
+    for (&(x, y), &i) in &cells {
+        let root = find(&mut parent, i);
+        if near[root] {
+            continue;
+        }
+        let c = Point2::new((x as f64 + 0.5) * cell, (y as f64 + 0.5) * cell);
+        if polygon_distance(&s.rings, &c) <= PATCH_REACH + cell {
+            near[root] = true;
+        }
+    }
+    if !near.iter().any(|&b| b) {
+        return pts;
+    }
+    pts.into_iter()
+        .filter(|p| {
+            cells
+                .get(&key(p))
+                .is_some_and(|&i| near[find(&mut parent, i)])
+        })
+        .collect()
+}
+
+/// Distance from `p` to the surface polygon (0 inside).
+fn polygon_distance(rings: &[Vec<Point2<f64>>], p: &Point2<f64>) -> f64 {
+    if point_in_surface(rings, p) {
+        return 0.0;
+    }
+    rings
+        .iter()
+        .flat_map(|r| (0..r.len()).map(move |k| (r[k], r[(k + 1) % r.len()])))
+        .map(|(a, b)| pt_seg(p, &a, &b))
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// A 1D affine map `x -> a + b·x` from design to built coordinates along one axis.
