@@ -10,16 +10,8 @@ use plumb::mesh::{Face, Mesh};
 use plumb::read::{self, las::open_las_points, obj, ply, PointSource, Scan};
 use plumb::write::{self, PlyPointProps};
 
-/// A real sample file, or None (the test prints "skipped") when the shared data is missing.
-fn shared_data(rel: &str) -> Option<PathBuf> {
-    let p = Path::new("/work/shared/data").join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        println!("skipped: {} missing", p.display());
-        None
-    }
-}
+mod common;
+use common::shared_data;
 
 fn write_file(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
     let p = dir.join(name);

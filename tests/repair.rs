@@ -5,12 +5,9 @@ use plumb::mesh::{Face, Mesh};
 use plumb::repair::{repair, RepairOptions};
 use plumb::segment::mesh::signed_area_2d;
 use plumb::segment::{region_surfaces, region_surfaces_with, segment_mesh, SegmentOptions};
-use std::path::PathBuf;
 
-fn shared_data(rel: &str) -> Option<PathBuf> {
-    let p = PathBuf::from("/work/shared/data").join(rel);
-    p.exists().then_some(p)
-}
+mod common;
+use common::shared_data;
 
 /// Test-only reader for the one layout this file has: binary little-endian, vertex
 /// x y z (float) [more float/uchar properties], face `list uchar int vertex_indices`.
