@@ -257,15 +257,19 @@ fn direct_matches(
         grid.entry(cell_key(p, CELL)).or_default().push(i as u32);
     }
     let have_normals = cloud.normals.len() == cloud.len();
-    // Points that regions already gave to a surface belong to that face, not to a strip.
-    let mut owned = vec![false; cloud.len()];
-    for m in per_surface.iter().flatten() {
-        for &p in &m.points {
-            if let Some(o) = owned.get_mut(p as usize) {
-                *o = true;
+    // Points that regions already gave to a surface stay with it, unless they lie nearer to
+    // the strip: a region that runs on past its face (two beam undersides that meet once the
+    // building grew) hands its whole far end to the one face that matched.
+    const NONE: u32 = u32::MAX;
+    let mut owner = vec![NONE; cloud.len()];
+    for (s, m) in per_surface.iter().enumerate() {
+        for &p in m.iter().flat_map(|m| m.points.iter()) {
+            if let Some(o) = owner.get_mut(p as usize) {
+                *o = s as u32;
             }
         }
     }
+    let mut stolen: Vec<(u32, u32)> = Vec::new();
     let spacing = mean_spacing(cloud);
     let moves = element_displacements(feet, cloud, per_surface);
     for (s, slot) in per_surface.iter_mut().enumerate() {
@@ -323,17 +327,26 @@ fn direct_matches(
                     };
                     for &id in ids {
                         let p = &cloud.positions[id as usize];
-                        if owned[id as usize] {
-                            continue;
-                        }
                         if have_normals && cloud.normals[id as usize].dot(&n).abs() < 0.6 {
                             continue;
                         }
-                        if let Some((_, h)) = f.locate(&(p - slide), MARGIN) {
-                            if (h - h0).abs() <= window {
-                                cand.push((id, h - h0));
+                        let Some((d, h)) = f.locate(&(p - slide), MARGIN) else {
+                            continue;
+                        };
+                        if (h - h0).abs() > window {
+                            continue;
+                        }
+                        let o = owner[id as usize];
+                        if o != NONE {
+                            let mine = d.hypot(h - h0);
+                            let theirs = feet[o as usize]
+                                .locate(p, f64::INFINITY)
+                                .map_or(f64::INFINITY, |(d, h)| d.hypot(h));
+                            if theirs <= mine {
+                                continue;
                             }
                         }
+                        cand.push((id, h - h0));
                     }
                 }
             }
@@ -374,11 +387,14 @@ fn direct_matches(
             .filter(|(_, h)| (h - peak).abs() <= BAND)
             .map(|(id, _)| *id)
             .collect();
-        for &id in &points {
-            owned[id as usize] = true;
-        }
         if points.len() < opts.min_points {
             continue;
+        }
+        for &id in &points {
+            let o = std::mem::replace(&mut owner[id as usize], s as u32);
+            if o != NONE {
+                stolen.push((o, id));
+            }
         }
         points.sort_unstable();
         let distance = thesis_distance(f, cloud, &points, opts.d_max);
@@ -388,6 +404,14 @@ fn direct_matches(
             distance,
             region_label: "direct".into(),
         });
+    }
+    stolen.sort_unstable();
+    for (o, id) in stolen {
+        if let Some(Some(m)) = per_surface.get_mut(o as usize) {
+            if let Ok(k) = m.points.binary_search(&id) {
+                m.points.remove(k);
+            }
+        }
     }
 }
 

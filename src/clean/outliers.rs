@@ -16,7 +16,12 @@ pub struct SorOutcome {
 }
 
 /// Removes points whose mean distance to their `k` nearest neighbours exceeds the global mean
-/// plus `n_sigma` standard deviations. Refuses to keep fewer than 10 % of the points.
+/// plus `n_sigma` standard deviations, and twice the global mean. Refuses to keep fewer than
+/// 10 % of the points.
+///
+/// The second condition matters on clean data: a mesh scan has no outliers, the spread of the
+/// mean distances is tiny, and mean + 2σ would cut the points of every 5 cm strip and edge
+/// (their neighbours lie on one side), exactly the faces that bound their neighbours.
 pub fn remove_statistical_outliers(
     cloud: PointCloud,
     k: usize,
@@ -40,7 +45,7 @@ pub fn remove_statistical_outliers(
     // Sequential sums: the threshold is the same for any thread count.
     let mean = mean_d.iter().sum::<f64>() / n as f64;
     let var = mean_d.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / n as f64;
-    let threshold = mean + n_sigma * var.sqrt();
+    let threshold = (mean + n_sigma * var.sqrt()).max(2.0 * mean);
     let keep: Vec<bool> = mean_d.iter().map(|&d| d <= threshold).collect();
     let kept = keep.iter().filter(|&&k| k).count();
     if kept * 10 < n {
