@@ -463,13 +463,8 @@ pub fn measure_all(
 ) -> Vec<Option<Measurement>> {
     let model = EndModel::new(surfaces);
     let fits = fit_planes(surfaces, cloud, assigned, opts);
-    let index = CloudIndex::new(cloud);
     (0..surfaces.len())
-        .map(|i| {
-            let mut own = assigned[i].clone();
-            own.sort_unstable();
-            measure_one(i, surfaces, &index, &own, &fits, &model, opts)
-        })
+        .map(|i| measure_one(i, surfaces, cloud, &assigned[i], &fits, &model, opts))
         .collect()
 }
 
@@ -477,13 +472,12 @@ pub fn measure_all(
 fn measure_one(
     i: usize,
     surfaces: &[Surface],
-    index: &CloudIndex,
+    cloud: &PointCloud,
     idx: &[u32],
     fits: &[Option<PlaneFit>],
     model: &EndModel,
     opts: &MeasureOptions,
 ) -> Option<Measurement> {
-    let cloud = index.cloud;
     let s = &surfaces[i];
     let fit = fits[i]?;
     let n = s.frame.normal;
@@ -524,8 +518,6 @@ fn measure_one(
     let ctx = EndContext {
         s,
         frame: &frame,
-        index,
-        own: idx,
         surfaces,
         fits,
         opts,
@@ -683,8 +675,6 @@ impl Ends {
 struct EndContext<'a> {
     s: &'a Surface,
     frame: &'a crate::geom::PlaneFrame,
-    index: &'a CloudIndex<'a>,
-    own: &'a [u32],
     surfaces: &'a [Surface],
     fits: &'a [Option<PlaneFit>],
     opts: &'a MeasureOptions,
@@ -742,19 +732,12 @@ impl EndContext<'_> {
                     }
                     // Short of it or agreeing: the face runs to its neighbour, the rest is shadow.
                     (_, Some(b), false) => Some((b, EndSource::BoundingPlane)),
+                    // Points stopping short of a free end prove nothing: the rest may lie in a
+                    // scan shadow — behind furniture, or seen by no station, where no occluder
+                    // was scanned at all. Only an edge at or beyond the design end is observed.
                     (Some(x), None, false) => {
                         let short = -beyond(x.0, info.design) > opts.agree_tol;
-                        let shadow = short
-                            && shadowed(
-                                self.index,
-                                self.own,
-                                self.frame,
-                                axis,
-                                x.0,
-                                info.design,
-                                across,
-                            );
-                        (!shadow).then_some((x, EndSource::Edge))
+                        (!short).then_some((x, EndSource::Edge))
                     }
                     (None, None, false) => None,
                 };
@@ -771,111 +754,6 @@ impl EndContext<'_> {
         }
         out
     }
-}
-
-/// A coarse uniform grid over the cloud, for "what lies in front of this patch" queries.
-struct CloudIndex<'a> {
-    cloud: &'a PointCloud,
-    cells: std::collections::HashMap<[i64; 3], Vec<u32>>,
-}
-
-const INDEX_CELL: f64 = 0.25;
-
-impl<'a> CloudIndex<'a> {
-    fn new(cloud: &'a PointCloud) -> Self {
-        let mut cells: std::collections::HashMap<[i64; 3], Vec<u32>> =
-            std::collections::HashMap::new();
-        for (i, p) in cloud.positions.iter().enumerate() {
-            cells.entry(key(p)).or_default().push(i as u32);
-        }
-        CloudIndex { cloud, cells }
-    }
-
-    /// Indices of the points inside an axis-aligned box.
-    fn in_box(&self, lo: &Point3<f64>, hi: &Point3<f64>, mut f: impl FnMut(u32)) {
-        let (a, b) = (key(lo), key(hi));
-        if (0..3).map(|k| (b[k] - a[k] + 1).max(0)).product::<i64>() > 1_000_000 {
-            return;
-        }
-        for i in a[0]..=b[0] {
-            for j in a[1]..=b[1] {
-                for k in a[2]..=b[2] {
-                    for &id in self.cells.get(&[i, j, k]).map(Vec::as_slice).unwrap_or(&[]) {
-                        f(id);
-                    }
-                }
-            }
-        }
-    }
-}
-
-fn key(p: &Point3<f64>) -> [i64; 3] {
-    [
-        (p.x / INDEX_CELL).floor() as i64,
-        (p.y / INDEX_CELL).floor() as i64,
-        (p.z / INDEX_CELL).floor() as i64,
-    ]
-}
-
-/// True when something stands in front of the strip between an observed edge `x` and the
-/// design end `design` (along `axis`, across `across`): then the points may stop at the edge of
-/// a scan shadow rather than at the end of the face, and the end is not observed. Without an
-/// occluder the face really ends there. The scanner positions are unknown, so "in front" is
-/// the slab from 5 cm to 2.5 m above the face.
-fn shadowed(
-    index: &CloudIndex,
-    own: &[u32],
-    frame: &crate::geom::PlaneFrame,
-    axis: usize,
-    x: f64,
-    design: f64,
-    across: [f64; 2],
-) -> bool {
-    const NEAR: f64 = 0.05;
-    const FAR: f64 = 2.5;
-    const MIN_OCCLUDER_POINTS: usize = 10;
-    let (a0, a1) = (x.min(design), x.max(design));
-    let corner = |s: f64, t: f64, h: f64| {
-        let q = if axis == 0 {
-            Point2::new(s, t)
-        } else {
-            Point2::new(t, s)
-        };
-        frame.to_3d(&q) + frame.normal.into_inner() * h
-    };
-    let mut lo = Point3::from([f64::INFINITY; 3]);
-    let mut hi = Point3::from([f64::NEG_INFINITY; 3]);
-    for s in [a0, a1] {
-        for t in across {
-            for h in [NEAR, FAR] {
-                let c = corner(s, t, h);
-                lo = lo.inf(&c);
-                hi = hi.sup(&c);
-            }
-        }
-    }
-    let mut count = 0usize;
-    index.in_box(&lo, &hi, |id| {
-        if count >= MIN_OCCLUDER_POINTS || own.binary_search(&id).is_ok() {
-            return;
-        }
-        let Some(p) = index.cloud.positions.get(id as usize) else {
-            return;
-        };
-        let h = frame.height(p);
-        let q = frame.to_2d(p);
-        let (along, side) = if axis == 0 { (q.x, q.y) } else { (q.y, q.x) };
-        if h > NEAR
-            && h < FAR
-            && along >= a0
-            && along <= a1
-            && side >= across[0]
-            && side <= across[1]
-        {
-            count += 1;
-        }
-    });
-    count >= MIN_OCCLUDER_POINTS
 }
 
 /// Signed offset of the built plane from the design plane, at the design centroid.
@@ -1241,24 +1119,9 @@ mod tests {
 
     #[test]
     fn shadowed_end_without_a_bounding_surface_is_not_a_short_side() {
-        let (s, mut cloud, a) = scene(true, false);
-        // The cupboard that cast the shadow: its front face 0.6 m in front of the wall's west end.
-        let mut rng = SmallRng::seed_from_u64(3);
-        let cupboard = rect(
-            "x:0",
-            Point3::new(0.0, -0.55, 0.0),
-            -Vector3::y(),
-            [0.25, 0.85],
-            [0.0, 2.6],
-        );
-        sample(
-            &cupboard,
-            [0.25, 0.85],
-            [0.0, 2.6],
-            |_, _| false,
-            &mut rng,
-            &mut cloud.positions,
-        );
+        // The west 0.5 m are in shadow (a cupboard, or no station saw them) and no surface
+        // bounds that end: the side is unmeasured, never 3.56 m.
+        let (s, cloud, a) = scene(true, false);
         let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
         let w = m[0].as_ref().unwrap();
         assert_eq!(w.ends[0][0], EndSource::Unobserved);
@@ -1270,12 +1133,15 @@ mod tests {
     }
 
     #[test]
-    fn a_short_wall_with_nothing_in_front_is_short() {
-        let (s, cloud, a) = scene(true, false);
+    fn a_free_edge_beyond_the_design_is_observed() {
+        // The east end runs 6 cm past the design and nothing bounds it: the points prove it.
+        let (s, cloud, a) = scene(false, false);
         let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
         let w = m[0].as_ref().unwrap();
+        assert_eq!(w.ends[0][1], EndSource::Edge);
         assert_eq!(w.ends[0][0], EndSource::Edge);
-        assert!((w.built[0].unwrap() - 3.56).abs() < 0.02, "{:?}", w.built);
+        // The samples start up to one 2 cm step inside the west end.
+        assert!((w.built[0].unwrap() - 4.06).abs() < 0.02, "{:?}", w.built);
     }
 
     #[test]

@@ -119,6 +119,13 @@ fn height_out_of_limits_on_an_artefact_mesh_scan() {
     assert_accepted("case3 yaw90 mesh", &e, false);
 }
 
+fn report_line(name: &str, e: &Evaluation) {
+    println!("{}", line(name, e));
+    if !e.false_alarms.is_empty() || !e.misses.is_empty() {
+        println!("    false {:?}\n    miss {:?}", e.false_alarms, e.misses);
+    }
+}
+
 #[test]
 #[ignore = "full matrix: minutes; run in release"]
 fn matrix() {
@@ -127,11 +134,15 @@ fn matrix() {
         for (pname, pose) in Pose::standard() {
             for kind in kinds {
                 let e = run(k, &pose, kind, &scan_opts(k as u64 * 31 + 7), true);
-                println!("{}", line(&format!("case{k} {pname} {:?}", kind), &e));
-                if !e.false_alarms.is_empty() || !e.misses.is_empty() {
-                    println!("    false {:?}\n    miss {:?}", e.false_alarms, e.misses);
-                }
+                report_line(&format!("case{k} {pname} {kind:?}"), &e);
             }
+            // 20 % more of the scan hidden by blockers, on top of clutter.
+            let occluded = ScanOptions {
+                extra_occlusion: 0.2,
+                ..scan_opts(k as u64 * 31 + 8)
+            };
+            let e = run(k, &pose, ScanKind::Laz, &occluded, true);
+            report_line(&format!("case{k} {pname} Laz+20%occ"), &e);
         }
     }
 }
