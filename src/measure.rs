@@ -743,7 +743,11 @@ impl EndContext<'_> {
                 };
                 if let Some(((p, sg), src)) = pick {
                     out.pos[axis][e] = Some(p);
-                    sig[e] = sg.max(self.sigma_pt / 4.0);
+                    // Plus a systematic part: every end sits on voxel centroids, which near a
+                    // crease blend the two faces; a sixth of the spacing per end (3 mm at 2 cm)
+                    // is what the generated cases show beside the statistical part.
+                    let systematic = opts.spacing / 6.0;
+                    sig[e] = sg.max(self.sigma_pt / 4.0).hypot(systematic);
                     out.ends[axis][e] = src;
                 }
             }
@@ -1103,7 +1107,7 @@ mod tests {
             EndSource::BoundingPlane,
             "the slab top bounds the wall's foot"
         );
-        assert!(w.uncertainty[0] < 0.006, "{:?}", w.uncertainty);
+        assert!(w.uncertainty[0] < 0.012, "{:?}", w.uncertainty);
         assert!(w.coverage > 0.95, "{}", w.coverage);
         assert!(w.offset.abs() < 0.002);
     }
