@@ -2,6 +2,8 @@
 //! number of planar regions (the thesis found 62, 62, 137 and 59 for 63, 63, 63 and 59), both
 //! in the library and through `plumb surfaces` on a group-less mesh file.
 
+mod common;
+use common::surfaces_json;
 use plumb::repair::{repair, RepairOptions};
 use plumb::segment::mesh::{coplanar_regions, SegmentOptions};
 use plumb::synth::{artefact_mesh, thesis_case, Pose};
@@ -35,18 +37,7 @@ fn plumb_surfaces_on_a_scan_mesh_lists_its_regions() {
     let (mesh, _) = artefact_mesh(&case.built, &Pose::random(), 5);
     let path = d.path().join("scan.ply");
     plumb::write::write_ply_mesh(&path, &mesh, None).unwrap();
-    let out = assert_cmd::Command::cargo_bin("plumb")
-        .unwrap()
-        .args(["surfaces", "--json", "--design"])
-        .arg(&path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = surfaces_json(&[std::ffi::OsStr::new("--design"), path.as_os_str()]);
     assert_eq!(
         v["surfaces"].as_array().unwrap().len(),
         case.truth.mesh_regions

@@ -2,25 +2,10 @@
 //! the same count, each surface's dimensions within 1 mm, and the same zone kinds, with the
 //! zone model and with zones derived from the design alone.
 
-use assert_cmd::Command;
+mod common;
+use common::surfaces_json;
 use plumb::synth::{design_mesh, thesis_case, zones_mesh, TruthSurface};
 use serde_json::Value;
-
-fn surfaces_json(args: &[&std::ffi::OsStr]) -> Value {
-    let out = Command::cargo_bin("plumb")
-        .unwrap()
-        .arg("surfaces")
-        .arg("--json")
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
 
 fn pair<'a>(t: &TruthSurface, got: &'a [Value]) -> Option<&'a Value> {
     got.iter().find(|s| {

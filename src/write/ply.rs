@@ -70,14 +70,7 @@ pub fn write_ply_mesh(path: &Path, mesh: &Mesh, face_colors: Option<&[[u8; 3]]>)
     // A uchar count is what most tools expect; wider faces need a wider count.
     let wide = mesh.faces.iter().any(|f| f.vertices.len() > 255);
     atomic_write(path, |w| {
-        write!(
-            w,
-            "ply\nformat binary_little_endian 1.0\ncomment written by plumb\nelement vertex {n}\n"
-        )?;
-        write!(
-            w,
-            "property double x\nproperty double y\nproperty double z\n"
-        )?;
+        write_vertex_header(w, n)?;
         writeln!(w, "element face {}", mesh.faces.len())?;
         writeln!(
             w,
@@ -130,14 +123,7 @@ pub fn write_ply_points(
         check_len(path, name, s.len(), n)?;
     }
     atomic_write(path, |w| {
-        write!(
-            w,
-            "ply\nformat binary_little_endian 1.0\ncomment written by plumb\nelement vertex {n}\n"
-        )?;
-        write!(
-            w,
-            "property double x\nproperty double y\nproperty double z\n"
-        )?;
+        write_vertex_header(w, n)?;
         if props.normals.is_some() {
             write!(
                 w,
@@ -172,4 +158,16 @@ pub fn write_ply_points(
         }
         Ok(())
     })
+}
+
+/// The PLY magic, format and the double x y z vertex element shared by both writers.
+fn write_vertex_header(w: &mut impl std::io::Write, n: usize) -> std::io::Result<()> {
+    write!(
+        w,
+        "ply\nformat binary_little_endian 1.0\ncomment written by plumb\nelement vertex {n}\n"
+    )?;
+    write!(
+        w,
+        "property double x\nproperty double y\nproperty double z\n"
+    )
 }

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 /// A real sample file from `shared/data` (beside the repository, as CI lays it out, or
 /// `$PLUMB_SHARED_DATA`), or None — the test prints "skipped" — when it is missing.
+#[allow(dead_code)] // not every test binary that includes `common` reads shared data
 pub fn shared_data(rel: &str) -> Option<PathBuf> {
     let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let roots = [
@@ -20,4 +21,22 @@ pub fn shared_data(rel: &str) -> Option<PathBuf> {
         println!("skipped: shared/data/{rel} missing");
     }
     found
+}
+
+/// `plumb surfaces --json ARGS…` through the real binary, parsed; panics with its stderr on failure.
+#[allow(dead_code)] // not every test binary that includes `common` lists surfaces
+pub fn surfaces_json(args: &[&std::ffi::OsStr]) -> serde_json::Value {
+    let out = assert_cmd::Command::cargo_bin("plumb")
+        .expect("plumb binary")
+        .arg("surfaces")
+        .arg("--json")
+        .args(args)
+        .output()
+        .expect("run plumb");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON")
 }
