@@ -239,31 +239,20 @@ fn coarse_search(
         let rp: Vec<Point3<f64>> = hist_p.iter().map(|p| rot * p).collect();
         let rn: Vec<Vector3<f64>> = hist_n.iter().map(|n| rot * n).collect();
         let k = opts.offsets_per_axis.max(1);
-        let or0 = |v: Vec<f64>| if v.is_empty() { vec![0.0] } else { v };
-        let dx = or0(coarse::axis_offsets(
-            &rp,
-            &rn,
-            target,
-            &Vector3::x(),
-            opts.offset_bin,
-            k,
-        ));
-        let dy = or0(coarse::axis_offsets(
-            &rp,
-            &rn,
-            target,
-            &Vector3::y(),
-            opts.offset_bin,
-            k,
-        ));
-        let dz = or0(coarse::axis_offsets(
-            &rp,
-            &rn,
-            target,
-            &Vector3::z(),
-            opts.offset_bin,
-            1,
-        ));
+        // Plane-offset candidates along one axis; no peak means no shift along it.
+        let offsets = |axis: Vector3<f64>, keep: usize| {
+            let v = coarse::axis_offsets(&rp, &rn, target, &axis, opts.offset_bin, keep);
+            if v.is_empty() {
+                vec![0.0]
+            } else {
+                v
+            }
+        };
+        let (dx, dy, dz) = (
+            offsets(Vector3::x(), k),
+            offsets(Vector3::y(), k),
+            offsets(Vector3::z(), 1),
+        );
         for &x in &dx {
             for &y in &dy {
                 let init = Isometry3::from_parts(Translation3::new(x, y, dz[0]), rot);
