@@ -463,9 +463,48 @@ pub fn measure_all(
 ) -> Vec<Option<Measurement>> {
     let model = EndModel::new(surfaces);
     let fits = fit_planes(surfaces, cloud, assigned, opts);
+    let bounds: Vec<Option<PlaneFit>> = (0..surfaces.len())
+        .map(|j| {
+            fits[j].filter(|f| {
+                centroid_offset(&surfaces[j], f).abs() <= opts.agree_tol
+                    || supports_its_design(&surfaces[j], f, cloud, &assigned[j])
+            })
+        })
+        .collect();
     (0..surfaces.len())
-        .map(|i| measure_one(i, surfaces, cloud, &assigned[i], &fits, &model, opts))
+        .map(|i| {
+            measure_one(
+                i,
+                surfaces,
+                cloud,
+                &assigned[i],
+                &fits,
+                &bounds,
+                &model,
+                opts,
+            )
+        })
         .collect()
+}
+
+/// Whether a fitted plane is the surface it was matched to, and so may bound its neighbours:
+/// most of its points lie over the design polygon. Under heavy occlusion a hidden sill or jamb
+/// gets matched to whatever parallel face is near (a clutter top 10 cm above the sill, a box
+/// side 25 cm off the jamb); its own measurement then says insufficient coverage, but as a
+/// bounding plane it would move a neighbour's end by the same 10-25 cm. (A plane found where
+/// the design puts it is kept either way: the ground level with a slab's underside bounds the
+/// slab edge although no point lies on the underside.)
+fn supports_its_design(s: &Surface, fit: &PlaneFit, cloud: &PointCloud, idx: &[u32]) -> bool {
+    let tol = (4.0 * fit.rms).max(0.01);
+    let (mut near, mut all) = (0usize, 0usize);
+    for p in idx.iter().filter_map(|&k| cloud.positions.get(k as usize)) {
+        if fit.plane.signed_distance(p).abs() > tol {
+            continue;
+        }
+        all += 1;
+        near += (polygon_distance(&s.rings, &s.frame.to_2d(p)) <= PATCH_REACH) as usize;
+    }
+    all > 0 && 2 * near >= all
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -475,6 +514,7 @@ fn measure_one(
     cloud: &PointCloud,
     idx: &[u32],
     fits: &[Option<PlaneFit>],
+    bounds: &[Option<PlaneFit>],
     model: &EndModel,
     opts: &MeasureOptions,
 ) -> Option<Measurement> {
@@ -519,7 +559,7 @@ fn measure_one(
         s,
         frame: &frame,
         surfaces,
-        fits,
+        bounds,
         opts,
         sigma_pt: fit.rms.max(0.5e-3),
     };
@@ -676,7 +716,7 @@ struct EndContext<'a> {
     s: &'a Surface,
     frame: &'a crate::geom::PlaneFrame,
     surfaces: &'a [Surface],
-    fits: &'a [Option<PlaneFit>],
+    bounds: &'a [Option<PlaneFit>],
     opts: &'a MeasureOptions,
     sigma_pt: f64,
 }
@@ -718,7 +758,8 @@ impl EndContext<'_> {
                 let window = info.design + sign * (opts.search_margin - 2.0 * opts.spacing);
                 let edge = observed_edge(pts2, axis, e == 1, &bands, opts)
                     .filter(|x| sign * (x.0 - window) < 0.0);
-                let bound = bounding_position(s, self.frame, axis, info, self.surfaces, self.fits);
+                let bound =
+                    bounding_position(s, self.frame, axis, info, self.surfaces, self.bounds);
                 // Positive: the observed edge lies beyond (outward of) the other position.
                 let beyond = |x: f64, of: f64| sign * (x - of);
                 let pick = match (edge, bound, info.flush) {
