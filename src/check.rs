@@ -283,10 +283,20 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
     progress.finish("segment");
     timings.push(("segment", t.elapsed().as_secs_f64()));
 
+    // Elements built far from their design position are matched and measured where they stand.
+    let t = Instant::now();
+    let shifts = crate::locate::locate_elements(
+        &design.surfaces,
+        &registered,
+        design.design.elements.len(),
+        &Default::default(),
+    );
+    let located = crate::locate::displaced(&design.surfaces, &shifts);
+    timings.push(("locate", t.elapsed().as_secs_f64()));
+
     let t = Instant::now();
     let match_opts = crate::matching::MatchOptions::default();
-    let matching =
-        crate::matching::match_surfaces(&design.surfaces, &registered, &regions, &match_opts);
+    let matching = crate::matching::match_surfaces(&located, &registered, &regions, &match_opts);
     timings.push(("match", t.elapsed().as_secs_f64()));
 
     let t = Instant::now();
@@ -300,7 +310,7 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         search_margin: match_opts.footprint_margin,
         ..Default::default()
     };
-    let measurements = measure::measure_all(&design.surfaces, &registered, &assigned, &mopts);
+    let measurements = measure::measure_all(&located, &registered, &assigned, &mopts);
     timings.push(("measure", t.elapsed().as_secs_f64()));
 
     let surfaces: Vec<SurfaceReport> = design
@@ -309,9 +319,13 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         .zip(&matching.per_surface)
         .zip(&measurements)
         .map(|((s, m), meas)| {
+            let shift = shifts
+                .get(s.element)
+                .map_or_else(crate::geom::Vector3::zeros, |sh| sh.shift);
             judge_surface(
                 &design.design,
                 s,
+                &shift,
                 m.as_ref(),
                 meas.as_ref(),
                 &opts.rules,
@@ -365,9 +379,11 @@ fn transform_cloud(cloud: &PointCloud, iso: &Isometry3<f64>) -> PointCloud {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn judge_surface(
     design: &Design,
     s: &Surface,
+    shift: &crate::geom::Vector3<f64>,
     m: Option<&crate::matching::SurfaceMatch>,
     meas: Option<&Measurement>,
     rules: &Rules,
@@ -385,7 +401,8 @@ fn judge_surface(
     r.scan_region = Some(m.region_label.clone());
     r.match_distance_m = Some(report::r6(m.distance));
     r.coverage = Some(report::r6(meas.coverage));
-    r.offset_m = Some(report::r6(meas.offset));
+    // Measured from where the element was located; reported from where it was designed.
+    r.offset_m = Some(report::r6(meas.offset + s.frame.normal.dot(shift)));
     let design_dims = s.dims();
     r.built_dims_m = Some(meas.built.map(|b| b.map(report::r6)));
     r.delta_m = Some([0, 1].map(|k| meas.built[k].map(|b| report::r6(b - design_dims[k]))));

@@ -19,6 +19,7 @@ pub mod design;
 pub mod error;
 pub mod geom;
 pub mod judge;
+pub mod locate;
 pub mod matching;
 pub mod measure;
 pub mod mesh;

@@ -1,0 +1,352 @@
+//! Element localisation: where each design element was actually built, as a translation.
+//!
+//! Matching and measuring look for a surface near its design position (0.6 m windows). An
+//! element built farther off (the thesis' "over 50 cm" case: a whole bay 0.55 m longer, so its
+//! columns, the end wall and its window stand 0.55 m east) leaves its narrow faces inside its
+//! neighbours' windows instead: a column's 5 cm strips pick up the wall face beside them, and
+//! the report flags faces whose only fault is that they are elsewhere. Sides do not depend on
+//! translation, so plumb first finds each element's rigid translation from all its faces at
+//! once (a column's four faces pin it in plan, which no single face does), then matches and
+//! measures the element's surfaces where it stands. Only moves the evidence clearly prefers
+//! are taken: a wall that grew at one end scores the same shifted or not, and stays.
+
+use crate::cloud::PointCloud;
+use crate::design::Surface;
+use crate::geom::{Point3, Vector3};
+use rayon::prelude::*;
+use std::collections::HashMap;
+
+/// Parameters of [`locate_elements`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocateOptions {
+    /// Largest horizontal translation searched, m (beyond the 0.5 m the thesis requires).
+    pub max_horizontal: f64,
+    /// Largest vertical translation searched, m.
+    pub max_vertical: f64,
+    /// Translations shorter than this are left to matching, whose windows cover them, m.
+    pub min_shift: f64,
+    /// Samples per element (spread over its surfaces by area).
+    pub samples: usize,
+}
+
+impl Default for LocateOptions {
+    fn default() -> Self {
+        LocateOptions {
+            max_horizontal: 0.8,
+            max_vertical: 0.16,
+            min_shift: 0.12,
+            samples: 400,
+        }
+    }
+}
+
+/// One element's translation and the evidence for it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ElementShift {
+    /// Design → built translation of the element (zero when it stands where designed).
+    pub shift: Vector3<f64>,
+    /// Share of the element's samples seen at the design position.
+    pub support_at_design: f64,
+    /// Share seen at the shifted position.
+    pub support_shifted: f64,
+}
+
+/// A sparse occupancy grid of the cloud: per cell, the distinct directions of its points'
+/// normals (sign-folded: PCA normals have none), so a sample counts only on a parallel face.
+struct Occupancy {
+    cell: f64,
+    cells: HashMap<[i64; 3], Vec<[i8; 3]>>,
+}
+
+impl Occupancy {
+    fn new(cloud: &PointCloud, cell: f64) -> Self {
+        let mut cells: HashMap<[i64; 3], Vec<[i8; 3]>> = HashMap::new();
+        let have_normals = cloud.normals.len() == cloud.len();
+        for (i, p) in cloud.positions.iter().enumerate() {
+            let q = if have_normals {
+                quantise(&cloud.normals[i])
+            } else {
+                [0, 0, 0]
+            };
+            let list = cells.entry(key(p, cell)).or_default();
+            if list.len() < 6 && !list.iter().any(|o| folded_cos(o, &q) > 0.97) {
+                list.push(q);
+            }
+        }
+        Occupancy { cell, cells }
+    }
+
+    fn hit(&self, p: &Point3<f64>, n: &[i8; 3]) -> bool {
+        self.cells.get(&key(p, self.cell)).is_some_and(|list| {
+            list.iter()
+                .any(|o| *o == [0, 0, 0] || folded_cos(o, n) >= 0.9)
+        })
+    }
+}
+
+fn key(p: &Point3<f64>, cell: f64) -> [i64; 3] {
+    [
+        (p.x / cell).floor() as i64,
+        (p.y / cell).floor() as i64,
+        (p.z / cell).floor() as i64,
+    ]
+}
+
+fn quantise(n: &Vector3<f64>) -> [i8; 3] {
+    let l = n.norm();
+    if l.is_nan() || l <= 0.0 {
+        return [0, 0, 0];
+    }
+    let m = n / l * 127.0;
+    [m.x.round() as i8, m.y.round() as i8, m.z.round() as i8]
+}
+
+/// |cos| of the angle between two quantised directions.
+fn folded_cos(a: &[i8; 3], b: &[i8; 3]) -> f64 {
+    let d: i32 = (0..3).map(|k| a[k] as i32 * b[k] as i32).sum();
+    let na: i32 = a.iter().map(|&x| x as i32 * x as i32).sum();
+    let nb: i32 = b.iter().map(|&x| x as i32 * x as i32).sum();
+    if na == 0 || nb == 0 {
+        return 0.0;
+    }
+    (d as f64).abs() / ((na as f64) * (nb as f64)).sqrt()
+}
+
+/// Samples of one element's surfaces: positions and quantised normals.
+fn element_samples(surfaces: &[&Surface], budget: usize) -> Vec<(Point3<f64>, [i8; 3])> {
+    let area: f64 = surfaces.iter().map(|s| s.area).sum();
+    if area.is_nan() || area <= 0.0 {
+        return Vec::new();
+    }
+    // Every face gets a few samples: narrow faces are the ones that fix the element in plan.
+    let spacing = (area / budget as f64).sqrt().clamp(0.02, 0.5);
+    let mut out = Vec::new();
+    for s in surfaces {
+        let target = crate::register::sample_surfaces(std::slice::from_ref(*s), spacing);
+        let target = if target.len() < 8 {
+            crate::register::sample_surfaces(std::slice::from_ref(*s), spacing / 3.0)
+        } else {
+            target
+        };
+        let n = quantise(&s.frame.normal.into_inner());
+        out.extend(target.points.into_iter().map(|p| (p, n)));
+    }
+    out
+}
+
+fn score(occ: &Occupancy, samples: &[(Point3<f64>, [i8; 3])], t: &Vector3<f64>) -> usize {
+    samples.iter().filter(|(p, n)| occ.hit(&(p + t), n)).count()
+}
+
+/// Greedy coordinate descent on the fine grid from `t`, steps `step` then `step / 2`.
+fn refine(
+    occ: &Occupancy,
+    samples: &[(Point3<f64>, [i8; 3])],
+    mut t: Vector3<f64>,
+    step: f64,
+    reach: f64,
+) -> (Vector3<f64>, usize) {
+    let start = t;
+    let mut best = score(occ, samples, &t);
+    for h in [step, step / 2.0] {
+        loop {
+            let mut improved = false;
+            for k in 0..3 {
+                for sgn in [-1.0, 1.0] {
+                    let mut c = t;
+                    c[k] += sgn * h;
+                    if (c - start).amax() > reach {
+                        continue;
+                    }
+                    let sc = score(occ, samples, &c);
+                    if sc > best {
+                        best = sc;
+                        t = c;
+                        improved = true;
+                    }
+                }
+            }
+            if !improved {
+                break;
+            }
+        }
+    }
+    (t, best)
+}
+
+/// Finds each element's translation (indexed by element; elements without surfaces get zero).
+pub fn locate_elements(
+    surfaces: &[Surface],
+    cloud: &PointCloud,
+    elements: usize,
+    opts: &LocateOptions,
+) -> Vec<ElementShift> {
+    let zero = ElementShift {
+        shift: Vector3::zeros(),
+        support_at_design: 0.0,
+        support_shifted: 0.0,
+    };
+    if cloud.is_empty() {
+        return vec![zero; elements];
+    }
+    let coarse = Occupancy::new(cloud, 0.12);
+    let fine = Occupancy::new(cloud, 0.025);
+    let mut per: Vec<Vec<&Surface>> = vec![Vec::new(); elements];
+    for s in surfaces {
+        if let Some(v) = per.get_mut(s.element) {
+            v.push(s);
+        }
+    }
+    per.par_iter()
+        .map(|ss| {
+            let samples = element_samples(ss, opts.samples);
+            if samples.len() < 8 {
+                return zero;
+            }
+            let total = samples.len() as f64;
+            let (t0, s0) = refine(&fine, &samples, Vector3::zeros(), 0.02, 0.04);
+            let mut out = ElementShift {
+                shift: Vector3::zeros(),
+                support_at_design: s0 as f64 / total,
+                support_shifted: s0 as f64 / total,
+            };
+            // Seen well where designed: nothing to search for.
+            if s0 as f64 >= 0.6 * total {
+                return out;
+            }
+            // The coarse grid scores a thinned sample set; refinement uses all of it.
+            let stride = (samples.len() / 150).max(1);
+            let thin: Vec<_> = samples.iter().step_by(stride).copied().collect();
+            let refined: Vec<(Vector3<f64>, usize)> = coarse_candidates(&coarse, &thin, opts)
+                .into_iter()
+                .map(|c| refine(&fine, &samples, c, 0.02, 0.12))
+                .collect();
+            // Near-ties go to the shortest move: a beam that grew at one end fits shifted
+            // along its length almost as well as in place.
+            let top = refined.iter().map(|r| r.1).max().unwrap_or(0);
+            let best = refined
+                .iter()
+                .filter(|r| r.1 as f64 >= 0.95 * top as f64)
+                .min_by(|a, b| a.0.norm().total_cmp(&b.0.norm()))
+                .copied();
+            if let Some((mut t, s)) = best {
+                // Directions the element's faces do not pin (a column's height, a wall's
+                // length) stay at the design's.
+                for k in 0..3 {
+                    let mut c = t;
+                    c[k] = t0[k];
+                    if score(&fine, &samples, &c) as f64 >= 0.97 * s as f64 {
+                        t = c;
+                    }
+                }
+                // A clear preference only: a third more of the element seen, and a fair share
+                // of it; a tie (a wall that grew at one end) keeps the design position.
+                let clear = s as f64 >= 1.33 * s0 as f64 + 8.0
+                    && s as f64 >= 0.95 * top as f64
+                    && s as f64 >= 0.15 * total
+                    && (s0 as f64) < 0.95 * top as f64;
+                if clear && (t - t0).norm() >= opts.min_shift {
+                    out.shift = t;
+                    out.support_shifted = s as f64 / total;
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+/// The best few translations on the coarse grid (distinct by at least two steps).
+fn coarse_candidates(
+    occ: &Occupancy,
+    samples: &[(Point3<f64>, [i8; 3])],
+    opts: &LocateOptions,
+) -> Vec<Vector3<f64>> {
+    const STEP: f64 = 0.08;
+    let nh = (opts.max_horizontal / STEP).round() as i64;
+    let nv = (opts.max_vertical / STEP).round() as i64;
+    let mut scored: Vec<(usize, Vector3<f64>)> = Vec::new();
+    for i in -nh..=nh {
+        for j in -nh..=nh {
+            for k in -nv..=nv {
+                let t = Vector3::new(i as f64, j as f64, k as f64) * STEP;
+                scored.push((score(occ, samples, &t), t));
+            }
+        }
+    }
+    scored.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.norm().total_cmp(&b.1.norm())));
+    let mut out: Vec<Vector3<f64>> = Vec::new();
+    for (_, t) in scored {
+        if out.iter().all(|o| (o - t).amax() >= 2.0 * STEP - 1e-9) {
+            out.push(t);
+            if out.len() == 16 {
+                break;
+            }
+        }
+    }
+    out
+}
+
+/// The surfaces moved with their elements (frames and centroids translated; polygons, which
+/// live in the frame, unchanged).
+pub fn displaced(surfaces: &[Surface], shifts: &[ElementShift]) -> Vec<Surface> {
+    surfaces
+        .iter()
+        .map(|s| {
+            let mut d = s.clone();
+            if let Some(sh) = shifts.get(s.element) {
+                d.frame.origin += sh.shift;
+                d.centroid += sh.shift;
+            }
+            d
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::design::surfaces::tests::box_mesh;
+    use crate::design::Design;
+
+    /// A 0.3 m column standing on nothing, sampled as a cloud at `at`.
+    fn column_cloud(at: Vector3<f64>) -> (Vec<Surface>, PointCloud) {
+        let mesh = box_mesh("c1", [0.0, 0.0, 0.0], [0.3, 0.3, 3.0]);
+        let design = Design::from_mesh(&mesh);
+        let surfaces = crate::design::surfaces::visible_surfaces(&design, &Default::default());
+        let moved = displaced(
+            &surfaces,
+            &[ElementShift {
+                shift: at,
+                support_at_design: 0.0,
+                support_shifted: 0.0,
+            }],
+        );
+        let t = crate::register::sample_surfaces(&moved, 0.02);
+        let cloud = PointCloud {
+            frame: Default::default(),
+            normals: t.normals.iter().map(|n| n.into_inner()).collect(),
+            positions: t.points,
+        };
+        (surfaces, cloud)
+    }
+
+    #[test]
+    fn a_column_built_55cm_off_is_found_there() {
+        let at = Vector3::new(0.55, -0.21, 0.0);
+        let (surfaces, cloud) = column_cloud(at);
+        let shifts = locate_elements(&surfaces, &cloud, 1, &LocateOptions::default());
+        assert!(
+            (shifts[0].shift - at).norm() < 0.03,
+            "found {:?}",
+            shifts[0].shift
+        );
+        assert!(shifts[0].support_shifted > 0.8 && shifts[0].support_at_design < 0.2);
+    }
+
+    #[test]
+    fn a_column_where_designed_stays() {
+        let (surfaces, cloud) = column_cloud(Vector3::new(0.03, 0.0, 0.0));
+        let shifts = locate_elements(&surfaces, &cloud, 1, &LocateOptions::default());
+        assert_eq!(shifts[0].shift, Vector3::zeros());
+    }
+}
