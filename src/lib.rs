@@ -18,6 +18,7 @@ pub mod commands;
 pub mod design;
 pub mod error;
 pub mod geom;
+pub mod ifc;
 pub mod judge;
 pub mod matching;
 pub mod measure;
