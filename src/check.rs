@@ -65,10 +65,15 @@ pub struct PreparedDesign {
     pub design: Design,
     /// Visible surfaces, zones assigned.
     pub surfaces: Vec<Surface>,
+    /// What an IFC design could not build (entity id, type, why); empty for OBJ.
+    pub skipped: Vec<String>,
 }
 
 /// Reads a design and computes its visible surfaces and zones.
 pub fn prepare_design(path: &Path, zones_path: Option<&Path>) -> Result<PreparedDesign> {
+    if is_ifc(path) {
+        return prepare_ifc_design(path, zones_path);
+    }
     let design = read_design(path)?;
     let mut surfaces = crate::design::surfaces::visible_surfaces(&design, &Default::default());
     if surfaces.is_empty() {
@@ -85,7 +90,45 @@ pub fn prepare_design(path: &Path, zones_path: Option<&Path>) -> Result<Prepared
         None => None,
     };
     let _derived = zones::assign_zones(&design, &mut surfaces, zone_list.as_deref());
-    Ok(PreparedDesign { design, surfaces })
+    Ok(PreparedDesign {
+        design,
+        surfaces,
+        skipped: Vec::new(),
+    })
+}
+
+fn is_ifc(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("ifc"))
+}
+
+/// An IFC design: its spaces are the zones unless a zone model is given.
+fn prepare_ifc_design(path: &Path, zones_path: Option<&Path>) -> Result<PreparedDesign> {
+    let model = crate::ifc::read_ifc(path)?;
+    let mut surfaces =
+        crate::design::surfaces::visible_surfaces(&model.design, &Default::default());
+    if surfaces.is_empty() {
+        return Err(Error::unusable(
+            path,
+            "the design has no visible planar surfaces",
+        ));
+    }
+    match zones_path {
+        Some(z) => {
+            let m = read::read_mesh(z)?;
+            let zl = zones::zones_from_mesh(&m.mesh, z)?.zones;
+            zones::assign_zones(&model.design, &mut surfaces, Some(&zl));
+        }
+        None => {
+            crate::ifc::zones::assign_ifc_zones(&model, &mut surfaces);
+        }
+    }
+    Ok(PreparedDesign {
+        skipped: model.skipped.iter().map(ToString::to_string).collect(),
+        design: model.design,
+        surfaces,
+    })
 }
 
 /// Reads a design file into elements (OBJ groups), after repairing each element's mesh.
@@ -112,10 +155,7 @@ pub fn read_design(path: &Path) -> Result<Design> {
             }
             Ok(design)
         }
-        "ifc" => Err(Error::format(
-            path,
-            "IFC designs are not supported yet; export the model to OBJ with one group per element",
-        )),
+        "ifc" => Ok(crate::ifc::read_ifc(path)?.design),
         _ => Err(Error::format(
             path,
             "design must be .obj (one group per element) or .ifc",

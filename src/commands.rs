@@ -17,6 +17,11 @@ use std::path::{Path, PathBuf};
 struct SurfacesJson {
     elements: Vec<surfaces::ElementSummary>,
     surfaces: Vec<report::DesignSide>,
+    /// IFC designs: how many entities could not be built, and which.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    skipped_entities: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    skipped: Option<Vec<String>>,
 }
 
 /// The text `plumb surfaces` prints: the design's visible surfaces (a design with groups) or a
@@ -26,11 +31,32 @@ pub fn surfaces_listing(
     zones_path: Option<&Path>,
     json: bool,
 ) -> Result<String> {
+    let is_ifc = design_path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("ifc"));
+    let mut skipped = None;
+    let (design, surfaces) = if is_ifc {
+        let prepared = check::prepare_design(design_path, zones_path)?;
+        skipped = Some(prepared.skipped);
+        (prepared.design, prepared.surfaces)
+    } else {
+        groups_or_regions(design_path, zones_path)?
+    };
+    listing_text(&design, &surfaces, skipped, json)
+}
+
+/// A mesh design's elements and surfaces: visible surfaces when it has groups, else the
+/// repaired mesh's coplanar regions as one element.
+fn groups_or_regions(
+    design_path: &Path,
+    zones_path: Option<&Path>,
+) -> Result<(Design, Vec<crate::design::Surface>)> {
     let read = read::read_mesh(design_path)?;
     if read.mesh.faces.is_empty() {
         return Err(Error::input(design_path, None, "the mesh has no faces"));
     }
-    let (design, surfaces) = if read.has_groups {
+    Ok(if read.has_groups {
         let prepared = check::prepare_design(design_path, zones_path)?;
         (prepared.design, prepared.surfaces)
     } else {
@@ -48,15 +74,25 @@ pub fn surfaces_listing(
             zones::assign_zones(&design, &mut surfaces, Some(&zl.zones));
         }
         (design, surfaces)
-    };
+    })
+}
+
+fn listing_text(
+    design: &Design,
+    surfaces: &[crate::design::Surface],
+    skipped: Option<Vec<String>>,
+    json: bool,
+) -> Result<String> {
     let sides: Vec<report::DesignSide> = surfaces
         .iter()
-        .map(|s| report::design_side(&design, s))
+        .map(|s| report::design_side(design, s))
         .collect();
     if json {
         let doc = SurfacesJson {
-            elements: surfaces::element_summary(&design),
+            elements: surfaces::element_summary(design),
             surfaces: sides,
+            skipped_entities: skipped.as_ref().map(Vec::len),
+            skipped,
         };
         let mut text = serde_json::to_string_pretty(&doc)
             .map_err(|e| Error::Usage(format!("cannot serialise: {e}")))?;
@@ -70,6 +106,12 @@ pub fn surfaces_listing(
         design.elements.len(),
         sides.len()
     );
+    if let Some(sk) = &skipped {
+        let _ = writeln!(out, "{} skipped entities", sk.len());
+        for s in sk {
+            let _ = writeln!(out, "  skipped {s}");
+        }
+    }
     let _ = writeln!(
         out,
         "{:<12} {:<10} {:<9} {:>9} {:>9} {:>9}  normal",

@@ -1,0 +1,38 @@
+//! Zones of an IFC design: its spaces are the rooms; the exterior comes from the voxel
+//! derivation of [`crate::design::zones`], and `IsExternal` marks envelope faces that face no
+//! space and no derived room.
+
+use super::IfcModel;
+use crate::design::{zones, Surface, Zone, ZoneKind};
+
+/// Labels every surface: inside a space's mesh (in front of the surface) -> that space;
+/// else the derived zone (exterior or a derived room not modelled as a space); else, on an
+/// element with `IsExternal = TRUE`, exterior. Returns the zones used.
+pub fn assign_ifc_zones(model: &IfcModel, surfaces: &mut [Surface]) -> Vec<Zone> {
+    let design = &model.design;
+    let derived = zones::assign_zones(design, surfaces, None);
+    if model.spaces.is_empty() {
+        return derived;
+    }
+    let mut by_space = surfaces.to_vec();
+    zones::assign_zones(design, &mut by_space, Some(&model.spaces));
+    let ext_name = derived
+        .iter()
+        .find(|z| z.kind == ZoneKind::Exterior)
+        .map(|z| z.name.clone())
+        .unwrap_or_else(|| "z_ext_1".to_string());
+    for (s, sp) in surfaces.iter_mut().zip(by_space) {
+        if sp.zone.is_some() {
+            s.zone = sp.zone;
+            s.zone_kind = sp.zone_kind;
+        } else if s.zone.is_none()
+            && model.is_external.get(s.element).copied().flatten() == Some(true)
+        {
+            s.zone = Some(ext_name.clone());
+            s.zone_kind = Some(ZoneKind::Exterior);
+        }
+    }
+    let mut used: Vec<Zone> = model.spaces.clone();
+    used.extend(derived);
+    used
+}
