@@ -81,6 +81,13 @@ pub fn model_from_step(f: &StepFile, path: &Path) -> Result<IfcModel> {
         length_scale,
         ..Default::default()
     };
+    for (id, r) in &f.dangling {
+        let class = f.get(*id).map(|e| e.class.as_str()).unwrap_or("?");
+        m.skipped.push(Skipped {
+            product: format!("#{id}={class}"),
+            reason: format!("refers to undefined instance #{r}; the reference is read as unset"),
+        });
+    }
     let storey_of = storeys(f, &mut m.storeys);
     let external = is_external(f);
     let openings = openings(f);

@@ -118,6 +118,9 @@ pub struct StepFile {
     pub header: Header,
     /// All instances in file order.
     pub entities: Vec<Entity>,
+    /// References to instances the file does not define: (referring id, missing id). Real
+    /// exporters write them (Revit 2021 does); users of the reference see it as undefined.
+    pub dangling: Vec<(u32, u32)>,
     index: HashMap<u32, usize>,
 }
 
@@ -286,7 +289,7 @@ impl Parser<'_> {
         if out.entities.is_empty() {
             return Err(self.err("the file has no entity instances"));
         }
-        self.check_refs(&out)?;
+        out.dangling = dangling_refs(&out);
         Ok(out)
     }
 
@@ -655,26 +658,22 @@ impl Parser<'_> {
         }
         Ok(())
     }
+}
 
-    /// Every reference points at an instance of the file.
-    fn check_refs(&mut self, f: &StepFile) -> Result<()> {
-        fn walk(v: &Value, f: &StepFile) -> Option<u32> {
-            match v {
-                Value::Ref(r) if f.get(*r).is_none() => Some(*r),
-                Value::List(l) => l.iter().find_map(|x| walk(x, f)),
-                Value::Typed(_, b) => walk(b, f),
-                _ => None,
-            }
+/// References to undefined instances, one per referring instance.
+fn dangling_refs(f: &StepFile) -> Vec<(u32, u32)> {
+    fn walk(v: &Value, f: &StepFile) -> Option<u32> {
+        match v {
+            Value::Ref(r) if f.get(*r).is_none() => Some(*r),
+            Value::List(l) => l.iter().find_map(|x| walk(x, f)),
+            Value::Typed(_, b) => walk(b, f),
+            _ => None,
         }
-        for e in &f.entities {
-            if let Some(r) = e.args.iter().find_map(|v| walk(v, f)) {
-                self.line = e.line;
-                self.ent = Some(e.id);
-                return Err(self.err(format!("reference to undefined instance #{r}")));
-            }
-        }
-        Ok(())
     }
+    f.entities
+        .iter()
+        .filter_map(|e| e.args.iter().find_map(|v| walk(v, f)).map(|r| (e.id, r)))
+        .collect()
 }
 
 fn hex2(h: u8, l: u8) -> Option<u8> {
@@ -763,8 +762,8 @@ mod tests {
         assert!(e.contains("missing parameter"), "{e}");
         let e = parse("#1=IFCA(1);\n#1=IFCB(2);").unwrap_err().to_string();
         assert!(e.contains("line 9, #1") && e.contains("twice"), "{e}");
-        let e = parse("#1=IFCA(#7);").unwrap_err().to_string();
-        assert!(e.contains("line 8, #1") && e.contains("#7"), "{e}");
+        let f = parse("#1=IFCA(#7);").unwrap();
+        assert_eq!(f.dangling, vec![(1, 7)]);
         let e = parse("#1=IFCA('C:\\path');").unwrap_err().to_string();
         assert!(e.contains("backslash"), "{e}");
         let e = parse("#1=IFCA(1);;").unwrap_err().to_string();

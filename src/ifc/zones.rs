@@ -1,13 +1,14 @@
 //! Zones of an IFC design: its spaces are the rooms; the exterior comes from the voxel
-//! derivation of [`crate::design::zones`], and `IsExternal` marks envelope faces that face no
-//! space and no derived room.
+//! derivation of [`crate::design::zones`], and `IsExternal` marks envelope faces that face
+//! neither a space nor the derived exterior. A file without spaces gets derived zones only.
 
 use super::IfcModel;
 use crate::design::{zones, Surface, Zone, ZoneKind};
 
-/// Labels every surface: inside a space's mesh (in front of the surface) -> that space;
-/// else the derived zone (exterior or a derived room not modelled as a space); else, on an
-/// element with `IsExternal = TRUE`, exterior. Returns the zones used.
+/// Labels every surface: inside a space's mesh (in front of the surface) -> that space; else
+/// exterior when the derivation says so or the element has `IsExternal = TRUE`; else no zone
+/// (the spaces decide the rooms: a derived room that no space models is not one). Returns the
+/// zones used.
 pub fn assign_ifc_zones(model: &IfcModel, surfaces: &mut [Surface]) -> Vec<Zone> {
     let design = &model.design;
     let derived = zones::assign_zones(design, surfaces, None);
