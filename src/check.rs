@@ -366,6 +366,7 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
             path: opts.design.display().to_string(),
             elements: design.design.elements.len(),
             surfaces: design.surfaces.len(),
+            skipped_entities: is_ifc(&opts.design).then_some(design.skipped.len()),
         },
         scan: report::ScanInfo {
             path: opts.scan.display().to_string(),

@@ -316,14 +316,46 @@ fn to_mesh(faces: &Faces, scale: f64, name: &str) -> Mesh {
                 verts.push(v);
             }
         }
-        if verts.len() >= 3 {
-            mesh.faces.push(Face {
-                vertices: verts,
-                group: 0,
-            });
+        if verts.len() < 3 {
+            continue;
+        }
+        let face = Face {
+            vertices: verts,
+            group: 0,
+        };
+        if is_planar(&mesh, &face) {
+            mesh.faces.push(face);
+        } else {
+            // A warped loop (terrain, road surfaces): its triangles, whose area is the loop's.
+            for t in crate::mesh::triangulate_face(&mesh, &face) {
+                mesh.faces.push(Face {
+                    vertices: t.to_vec(),
+                    group: 0,
+                });
+            }
         }
     }
     mesh
+}
+
+/// Whether every vertex lies within 0.1 mm of the face's Newell plane.
+fn is_planar(mesh: &Mesh, f: &Face) -> bool {
+    if f.vertices.len() <= 3 {
+        return true;
+    }
+    let pts = mesh.face_points(f);
+    let n = crate::geom::newell_normal(&pts);
+    let len = n.norm();
+    if len < 1e-15 {
+        return true;
+    }
+    let n = n / len;
+    let c = pts
+        .iter()
+        .map(|p| p.coords)
+        .sum::<crate::geom::Vector3<f64>>()
+        / pts.len() as f64;
+    pts.iter().all(|p| (p.coords - c).dot(&n).abs() <= 1e-4)
 }
 
 fn text(e: &Entity, i: usize) -> Option<String> {

@@ -23,17 +23,19 @@ pub fn assign_ifc_zones(model: &IfcModel, surfaces: &mut [Surface]) -> Vec<Zone>
         .map(|z| z.name.clone())
         .unwrap_or_else(|| "z_ext_1".to_string());
     for (s, sp) in surfaces.iter_mut().zip(by_space) {
+        let external = model.is_external.get(s.element).copied().flatten() == Some(true);
         if sp.zone.is_some() {
             s.zone = sp.zone;
             s.zone_kind = sp.zone_kind;
-        } else if s.zone.is_none()
-            && model.is_external.get(s.element).copied().flatten() == Some(true)
-        {
+        } else if s.zone_kind == Some(ZoneKind::Exterior) || external {
             s.zone = Some(ext_name.clone());
             s.zone_kind = Some(ZoneKind::Exterior);
+        } else {
+            s.zone = None;
+            s.zone_kind = None;
         }
     }
     let mut used: Vec<Zone> = model.spaces.clone();
-    used.extend(derived);
+    used.extend(derived.into_iter().filter(|z| z.kind == ZoneKind::Exterior));
     used
 }

@@ -40,6 +40,9 @@ pub struct DesignInfo {
     pub elements: usize,
     /// Number of visible surfaces.
     pub surfaces: usize,
+    /// Extension, IFC designs: entities that could not be built (listed by `plumb surfaces`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub skipped_entities: Option<usize>,
 }
 
 /// Scan file and counts.
