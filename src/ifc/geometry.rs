@@ -766,11 +766,8 @@ impl<'a> Geo<'a> {
 
     fn triangulated_face_set(&self, e: &Entity) -> G<Faces> {
         let pts = self.point_list(e.arg(0))?;
-        let idx = if e.class == "IFCTRIANGULATEDFACESET" {
-            3
-        } else {
-            3
-        };
+        // (Coordinates, Normals, Closed, CoordIndex, PnIndex) in IFC4 and IFC4X3 alike.
+        let idx = 3;
         let pn: Vec<usize> = e
             .arg(4)
             .as_list()
@@ -1191,6 +1188,50 @@ mod tests {
         assert!(
             (area(&faces) - (1.0 + 1.0 + 4.0 * 0.5)).abs() < 1e-9,
             "{}",
+            area(&faces)
+        );
+    }
+
+    #[test]
+    fn face_sets_with_and_without_pn_index() {
+        let f = file(
+            "#1=IFCCARTESIANPOINTLIST3D(((0.,0.,0.),(1.,0.,0.),(1.,1.,0.),(0.,1.,0.),(9.,9.,9.)));\
+             #2=IFCTRIANGULATEDFACESET(#1,$,.F.,((1,2,3),(1,3,4)),$);\
+             #3=IFCINDEXEDPOLYGONALFACE((1,2,3,4));#4=IFCPOLYGONALFACESET(#1,.F.,(#3),(1,2,3,4,5));\
+             #5=IFCTRIANGULATEDFACESET(#1,$,.F.,((1,2,9)),$);",
+        );
+        let g = Geo::new(&f, 1.0, 1.0);
+        assert!((area(&g.item(&Value::Ref(2)).unwrap()) - 1.0).abs() < 1e-12);
+        assert!((area(&g.item(&Value::Ref(4)).unwrap()) - 1.0).abs() < 1e-12);
+        let e = g.item(&Value::Ref(5)).unwrap_err();
+        assert!(e.contains("#5") && e.contains("out of range"), "{e}");
+    }
+
+    #[test]
+    fn polygonal_bounded_half_space_cuts_only_inside_its_boundary() {
+        // A 4 x 1 x 1 box; the bounded half-space removes z > 0.5 only where 0 <= x <= 2.
+        let f = file(
+            "#1=IFCCARTESIANPOINT((2.,0.5));#2=IFCAXIS2PLACEMENT2D(#1,$);\
+             #3=IFCRECTANGLEPROFILEDEF(.AREA.,$,#2,4.,1.);#4=IFCCARTESIANPOINT((0.,0.,0.));\
+             #5=IFCAXIS2PLACEMENT3D(#4,$,$);#6=IFCDIRECTION((0.,0.,1.));\
+             #7=IFCEXTRUDEDAREASOLID(#3,#5,#6,1.);#8=IFCCARTESIANPOINT((0.,0.,0.5));\
+             #9=IFCAXIS2PLACEMENT3D(#8,$,$);#10=IFCPLANE(#9);\
+             #11=IFCCARTESIANPOINT((0.,-1.));#12=IFCCARTESIANPOINT((2.,-1.));#13=IFCCARTESIANPOINT((2.,2.));\
+             #14=IFCCARTESIANPOINT((0.,2.));#15=IFCPOLYLINE((#11,#12,#13,#14,#11));\
+             #16=IFCPOLYGONALBOUNDEDHALFSPACE(#10,.F.,#5,#15);\
+             #17=IFCBOOLEANCLIPPINGRESULT(.DIFFERENCE.,#7,#16);",
+        );
+        let g = Geo::new(&f, 1.0, 1.0);
+        let faces = g.item(&Value::Ref(17)).unwrap();
+        // Left half 2 x 1 x 0.5, right half 2 x 1 x 1 (an L in section).
+        let want = 2.0 * (2.0 * 0.5 + 2.0 * 1.0) // front and back
+            + 0.5 + 1.0 // end faces
+            + 4.0 // bottom
+            + 2.0 + 2.0 // the two tops
+            + 0.5; // the step
+        assert!(
+            (area(&faces) - want).abs() < 1e-9,
+            "{} vs {want}",
             area(&faces)
         );
     }

@@ -679,4 +679,31 @@ mod tests {
             m.skipped[0]
         );
     }
+
+    #[test]
+    fn conversion_based_units() {
+        let f = step::parse_step(
+            b"ISO-10303-21;HEADER;FILE_DESCRIPTION((''),'2;1');FILE_NAME('','',(''),(''),'','','');FILE_SCHEMA(('IFC2X3'));ENDSEC;DATA;\n\
+              #1=IFCSIUNIT(*,.LENGTHUNIT.,$,.METRE.);#2=IFCMEASUREWITHUNIT(IFCLENGTHMEASURE(0.3048),#1);\
+              #3=IFCCONVERSIONBASEDUNIT(#9,.LENGTHUNIT.,'FOOT',#2);#4=IFCSIUNIT(*,.PLANEANGLEUNIT.,$,.RADIAN.);\
+              #5=IFCMEASUREWITHUNIT(IFCPLANEANGLEMEASURE(0.0174532925199433),#4);\
+              #6=IFCCONVERSIONBASEDUNIT(#9,.PLANEANGLEUNIT.,'DEGREE',#5);#7=IFCUNITASSIGNMENT((#3,#6));\
+              #9=IFCDIMENSIONALEXPONENTS(1,0,0,0,0,0,0);\nENDSEC;END-ISO-10303-21;",
+            Path::new("t.ifc"),
+        )
+        .unwrap();
+        let (l, a) = units(&f);
+        assert!((l - 0.3048).abs() < 1e-15);
+        assert!((a - std::f64::consts::PI / 180.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn class_names_read_as_written_in_the_schema() {
+        assert_eq!(class_name("IFCWALLSTANDARDCASE"), "IfcWallStandardCase");
+        assert_eq!(
+            class_name("IFCBUILDINGELEMENTPROXY"),
+            "IfcBuildingElementProxy"
+        );
+        assert_eq!(class_name("IFCFOO"), "Ifcfoo");
+    }
 }
