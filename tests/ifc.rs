@@ -6,7 +6,6 @@
 mod common;
 use common::{shared_data, surfaces_json};
 use std::collections::{BTreeMap, HashMap, HashSet};
-use std::path::Path;
 
 /// Classes with a body that are voids, rooms or helpers, not building elements.
 const NOT_ELEMENTS: [&str; 6] = [
@@ -432,5 +431,4 @@ fn check_finds_a_wall_moved_in_a_scan_simulated_from_the_ifc() {
         .filter(|r| r.offset_m.is_some_and(|o| (o.abs() - 0.2).abs() < 0.05))
         .count();
     assert_eq!(others_displaced, 0);
-    let _ = Path::new("");
 }
