@@ -432,3 +432,26 @@ fn check_finds_a_wall_moved_in_a_scan_simulated_from_the_ifc() {
         .count();
     assert_eq!(others_displaced, 0);
 }
+
+/// Timing of the design side per file (not a test of speed: `cargo test --release --test ifc
+/// -- --ignored --nocapture`): read_ifc, visible surfaces, zones.
+#[test]
+#[ignore]
+fn timing_of_the_design_stages() {
+    for rel in files() {
+        let Some(path) = shared_data(rel) else { return };
+        let t = std::time::Instant::now();
+        let m = plumb::ifc::read_ifc(&path).unwrap();
+        let t_read = t.elapsed().as_secs_f64();
+        let t = std::time::Instant::now();
+        let mut s = plumb::design::surfaces::visible_surfaces(&m.design, &Default::default());
+        let t_surf = t.elapsed().as_secs_f64();
+        let t = std::time::Instant::now();
+        plumb::ifc::zones::assign_ifc_zones(&m, &mut s);
+        let t_zones = t.elapsed().as_secs_f64();
+        println!(
+            "{rel}: read_ifc {t_read:.3} s, visible surfaces {t_surf:.3} s ({} surfaces), zones {t_zones:.3} s",
+            s.len()
+        );
+    }
+}
