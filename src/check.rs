@@ -39,23 +39,27 @@ impl CheckOptions {
             design: design.into(),
             scan: scan.into(),
             zones: None,
-            rules: Rules::preset("greek-nok").unwrap_or(Rules {
-                name: "greek-nok".into(),
-                tolerance: judge::Tolerance::GREEK_NOK,
-            }),
+            rules: Rules::greek_nok(),
             voxel: 0.02,
         }
     }
 }
 
 /// A finished check: the report and how long each stage took (timings stay out of the report
-/// so that it is byte-identical across runs and thread counts).
+/// so that it is byte-identical across runs and thread counts), plus what the file reports
+/// beside `report.json` draw: the registered cloud and the design surfaces.
 #[derive(Debug, Clone)]
 pub struct CheckOutcome {
     /// The report.
     pub report: Report,
     /// Stage name and seconds.
     pub timings: Vec<(&'static str, f64)>,
+    /// The cleaned scan in the design frame.
+    pub registered: PointCloud,
+    /// The design surfaces, in report order.
+    pub surfaces: Vec<Surface>,
+    /// Indices into `registered` of the points assigned to each surface.
+    pub assigned: Vec<Vec<u32>>,
 }
 
 /// The design side, prepared: elements, surfaces with zones.
@@ -303,20 +307,25 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
     let measurements = measure::measure_all(&design.surfaces, &registered, &assigned, &mopts);
     timings.push(("measure", t.elapsed().as_secs_f64()));
 
+    let t = Instant::now();
+    let flat = judge::flatness::flatness_all(&design.surfaces, &registered, &assigned, opts.voxel);
+    let kinds = judge::sides::side_kinds(&design.surfaces);
+    timings.push(("flatness", t.elapsed().as_secs_f64()));
+
     let surfaces: Vec<SurfaceReport> = design
         .surfaces
         .iter()
         .zip(&matching.per_surface)
         .zip(&measurements)
-        .map(|((s, m), meas)| {
-            judge_surface(
-                &design.design,
-                s,
-                m.as_ref(),
-                meas.as_ref(),
-                &opts.rules,
-                &mopts,
-            )
+        .zip(kinds.into_iter().zip(flat))
+        .map(|(((s, m), meas), (kinds, flat))| {
+            let found = Found {
+                m: m.as_ref(),
+                meas: meas.as_ref(),
+                kinds,
+                flat,
+            };
+            judge_surface(&design.design, s, found, &opts.rules, &mopts)
         })
         .collect();
     let summary = Summary::from_surfaces(&surfaces, matching.unmatched_regions.len());
@@ -342,11 +351,7 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         },
         surfaces,
         summary,
-        rules: report::RulesInfo {
-            name: opts.rules.name.clone(),
-            abs_m: opts.rules.tolerance.abs_m,
-            rel_pct: opts.rules.tolerance.rel * 100.0,
-        },
+        rules: report::RulesInfo::of(&opts.rules),
         processing: ProcessingInfo {
             voxel_m: opts.voxel,
             outliers_removed: clean_stats.removed_outliers as u64,
@@ -354,7 +359,13 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
             scan_mesh_repair: scan.mesh_repair,
         },
     };
-    Ok(CheckOutcome { report, timings })
+    Ok(CheckOutcome {
+        report,
+        timings,
+        registered,
+        surfaces: design.surfaces,
+        assigned,
+    })
 }
 
 fn transform_cloud(cloud: &PointCloud, iso: &Isometry3<f64>) -> PointCloud {
@@ -365,17 +376,39 @@ fn transform_cloud(cloud: &PointCloud, iso: &Isometry3<f64>) -> PointCloud {
     }
 }
 
+/// What the scan says about one surface, for judging.
+struct Found<'a> {
+    m: Option<&'a crate::matching::SurfaceMatch>,
+    meas: Option<&'a Measurement>,
+    kinds: [judge::SideKind; 2],
+    flat: Option<judge::flatness::FlatnessReport>,
+}
+
 fn judge_surface(
     design: &Design,
     s: &Surface,
-    m: Option<&crate::matching::SurfaceMatch>,
-    meas: Option<&Measurement>,
+    found: Found<'_>,
     rules: &Rules,
     mopts: &MeasureOptions,
 ) -> SurfaceReport {
     let mut r = report::design_surface_report(design, s);
-    let (Some(m), Some(meas)) = (m, meas) else {
-        if let Some(m) = m {
+    let design_dims = s.dims();
+    let el = design.elements.get(s.element);
+    let (name, class) = (
+        el.map(|e| e.name.as_str()).unwrap_or_default(),
+        el.and_then(|e| e.ifc_class.as_deref()),
+    );
+    let limits = [0, 1].map(|k| {
+        rules
+            .side_limits(name, class, found.kinds[k], design_dims[k])
+            .into_iter()
+            .map(report::r6)
+            .collect::<Vec<f64>>()
+    });
+    r.side_kinds = Some(found.kinds);
+    r.limits_m = Some(limits.clone());
+    let (Some(m), Some(meas)) = (found.m, found.meas) else {
+        if let Some(m) = found.m {
             r.scan_region = Some(m.region_label.clone());
             r.match_distance_m = Some(report::r6(m.distance));
             r.status = Status::InsufficientCoverage;
@@ -386,7 +419,6 @@ fn judge_surface(
     r.match_distance_m = Some(report::r6(m.distance));
     r.coverage = Some(report::r6(meas.coverage));
     r.offset_m = Some(report::r6(meas.offset));
-    let design_dims = s.dims();
     r.built_dims_m = Some(meas.built.map(|b| b.map(report::r6)));
     r.delta_m = Some([0, 1].map(|k| meas.built[k].map(|b| report::r6(b - design_dims[k]))));
     r.delta_pct = Some([0, 1].map(|k| {
@@ -396,13 +428,20 @@ fn judge_surface(
     }));
     r.uncertainty_m = Some(meas.uncertainty.map(report::r6));
     r.ends = Some(meas.ends);
+    r.flatness = found.flat;
+    if let (Some(f), Some((row_name, row))) = (
+        r.flatness.as_mut(),
+        rules.flatness_row(name, class, s.frame.normal.z),
+    ) {
+        f.judge(row_name, row);
+    }
     if meas.coverage < mopts.min_coverage || meas.built.iter().all(Option::is_none) {
         r.status = Status::InsufficientCoverage;
         return r;
     }
-    let sides: Vec<judge::SideJudgement> = (0..2)
+    let mut sides: Vec<judge::SideJudgement> = (0..2)
         .map(|k| match meas.built[k] {
-            Some(b) => judge::judge_side(&rules.tolerance, design_dims[k], b, meas.uncertainty[k]),
+            Some(b) => judge::judge_limits(&limits[k], design_dims[k], b, meas.uncertainty[k]),
             None => judge::SideJudgement {
                 verdict: Verdict::Undecidable,
                 foul: 0,
@@ -410,6 +449,15 @@ fn judge_surface(
             },
         })
         .collect();
+    // A flatness limit is one more limit of the surface (packs without one never judge it).
+    if let Some(v) = r.flatness.as_ref().and_then(|f| f.verdict) {
+        let foul = u8::from(v == Verdict::OutOfLimits);
+        sides.push(judge::SideJudgement {
+            verdict: v,
+            foul,
+            foul_raw: foul,
+        });
+    }
     let j = judge::combine(&sides);
     r.foul = Some(j.foul);
     r.status = match j.verdict {
@@ -420,11 +468,34 @@ fn judge_surface(
     r
 }
 
-/// Writes `report.json` and `surfaces.csv` into `out` (created if missing). Each file is written
-/// atomically, and nothing is written before the whole check has succeeded.
-pub fn write_outputs(out: &Path, report: &Report) -> Result<()> {
+/// Writes every report file into `out` (created if missing): `report.json`, `surfaces.csv`,
+/// `report.html`, `deviations.ply`, `design_foul.ply`, `issues.bcfzip`. They are all written
+/// into a staging folder inside `out` first and moved into place only when every one of them
+/// is complete, so an error leaves no half-written or mismatched set behind.
+pub fn write_outputs(out: &Path, outcome: &CheckOutcome) -> Result<()> {
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-    report::json::write_report(&out.join("report.json"), report)?;
-    report::csv::write_surfaces_csv(&out.join("surfaces.csv"), report)?;
+    let stage = tempfile::Builder::new()
+        .prefix(".plumb-out.")
+        .tempdir_in(out)
+        .map_err(|e| Error::io(out, e))?;
+    let created = std::fs::metadata(&outcome.report.scan.path)
+        .and_then(|m| m.modified())
+        .ok()
+        .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+        .map_or(0, |d| d.as_secs());
+    let names = report::write_all(
+        stage.path(),
+        &report::ReportInputs {
+            report: &outcome.report,
+            positions: &outcome.registered.positions,
+            surfaces: &outcome.surfaces,
+            assigned: &outcome.assigned,
+            created_unix_s: created,
+        },
+    )?;
+    for name in names {
+        let to = out.join(name);
+        std::fs::rename(stage.path().join(name), &to).map_err(|e| Error::io(&to, e))?;
+    }
     Ok(())
 }

@@ -154,7 +154,7 @@ pub fn run_demo(out: &Path, case: u8, progress: &dyn Progress) -> Result<Demo> {
     let mut opts = CheckOptions::new(&files.design, &files.scan);
     opts.zones = Some(files.zones.clone());
     let outcome = check::check(&opts, progress)?;
-    check::write_outputs(&out.join("report"), &outcome.report)?;
+    check::write_outputs(&out.join("report"), &outcome)?;
     let t = &files.truth;
     let s = &outcome.report.summary;
     let agree = t.compliant == s.compliant

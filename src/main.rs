@@ -39,7 +39,8 @@ enum Cmd {
         /// Zone model: .obj whose groups z_ext* / z_in* are the envelope and the rooms.
         #[arg(long)]
         zones: Option<PathBuf>,
-        /// Tolerance rules: a preset name (greek-nok) or a rules file.
+        /// Tolerance rules: a pack name (greek-nok, din18202, usibd-loa; see `plumb rules`) or a
+        /// TOML rules file.
         #[arg(long, default_value = "greek-nok")]
         rules: String,
         /// Voxel size for downsampling the scan, metres.
@@ -76,6 +77,11 @@ enum Cmd {
         /// Faces smaller than this are dropped, m².
         #[arg(long, default_value_t = 1e-8)]
         min_area: f64,
+    },
+    /// List the tolerance rule packs, or print one as TOML (a starting point for a rules file).
+    Rules {
+        /// Pack to print.
+        name: Option<String>,
     },
     /// Generate the thesis case study, scan it, and check it: a complete run with no inputs.
     Demo {
@@ -121,7 +127,7 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             opts.voxel = voxel;
             let bars = Bars::new(no_progress);
             let outcome = check::check(&opts, bars.as_progress())?;
-            check::write_outputs(&out, &outcome.report)?;
+            check::write_outputs(&out, &outcome)?;
             drop(bars);
             print_summary(&outcome, &out);
             Ok(if outcome.report.summary.compliant {
@@ -147,6 +153,18 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
         } => {
             let summary = plumb::commands::repair_file(&input, &output, weld_tol, min_area)?;
             println!("{summary}");
+            Ok(0)
+        }
+        Cmd::Rules { name } => {
+            match name {
+                Some(n) => print!("{}", resolve_rules(&n)?.to_toml()),
+                None => {
+                    for n in Rules::preset_names() {
+                        let r = resolve_rules(n)?;
+                        println!("{n:<12} {}", r.source.unwrap_or_default());
+                    }
+                }
+            }
             Ok(0)
         }
         Cmd::Demo {
@@ -177,12 +195,7 @@ fn set_threads(threads: Option<usize>) -> anyhow::Result<()> {
 }
 
 fn resolve_rules(name: &str) -> anyhow::Result<Rules> {
-    Rules::preset(name).ok_or_else(|| {
-        anyhow::anyhow!(
-            "unknown rules '{name}': presets are {}",
-            Rules::preset_names().join(", ")
-        )
-    })
+    Ok(Rules::resolve(name)?)
 }
 
 fn print_summary(o: &check::CheckOutcome, out: &std::path::Path) {
@@ -212,7 +225,10 @@ fn print_summary(o: &check::CheckOutcome, out: &std::path::Path) {
             "OUT OF LIMITS"
         }
     );
-    println!("report: {}", out.join("report.json").display());
+    println!(
+        "report: {} (also report.html, surfaces.csv, deviations.ply, design_foul.ply, issues.bcfzip)",
+        out.join("report.json").display()
+    );
 }
 
 /// indicatif bars, one per stage; hidden when stderr is not a terminal or with --no-progress.

@@ -1,8 +1,12 @@
 //! The report: `report.json` (schema `plumb.report/1`) and `surfaces.csv`. Writers only: they
 //! never compute a measurement.
 
+pub mod bcf;
 pub mod csv;
+pub mod deviations;
+pub mod html;
 pub mod json;
+pub mod zip;
 
 use crate::design::{Design, Surface, ZoneKind};
 use serde::Serialize;
@@ -141,6 +145,16 @@ pub struct SurfaceReport {
     /// Extension: how each end was found, `[[u_min, u_max], [v_min, v_max]]`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ends: Option<[[crate::measure::EndSource; 2]; 2]>,
+    /// Extension: what each side measures (plan, elevation, clear_plan, clear_elevation,
+    /// opening), which decides the limits of packs with tables.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub side_kinds: Option<[crate::judge::SideKind; 2]>,
+    /// Extension: the limits applied to each side, metres (all must hold).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub limits_m: Option<[Vec<f64>; 2]>,
+    /// Extension: DIN 18202 straightedge flatness on the assigned points.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub flatness: Option<crate::judge::flatness::FlatnessReport>,
 }
 
 /// Counts and the verdict.
@@ -197,12 +211,31 @@ impl Summary {
 /// The rules applied.
 #[derive(Debug, Clone, Serialize)]
 pub struct RulesInfo {
-    /// Preset or file name.
+    /// Pack name (a rules file's `name`).
     pub name: String,
-    /// Absolute limit, metres.
-    pub abs_m: f64,
-    /// Relative limit, percent.
-    pub rel_pct: f64,
+    /// Absolute limit, metres, when every side has the same one (else null: see `limits_m`).
+    pub abs_m: Option<f64>,
+    /// Relative limit, percent, when every side has the same one.
+    pub rel_pct: Option<f64>,
+    /// Where the pack's numbers come from.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub source: Option<String>,
+    /// True when the pack judges flatness.
+    pub flatness: bool,
+}
+
+impl RulesInfo {
+    /// The summary of a rule pack.
+    pub fn of(rules: &crate::judge::Rules) -> RulesInfo {
+        let (abs_m, rel_pct) = rules.uniform_abs_rel();
+        RulesInfo {
+            name: rules.name.clone(),
+            abs_m,
+            rel_pct,
+            source: rules.source.clone(),
+            flatness: rules.flatness.is_some(),
+        }
+    }
 }
 
 /// What the stages did, for the record.
@@ -217,6 +250,48 @@ pub struct ProcessingInfo {
     /// Mesh repair summary for a mesh scan.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub scan_mesh_repair: Option<String>,
+}
+
+/// What the report files are drawn from.
+#[derive(Debug, Clone, Copy)]
+pub struct ReportInputs<'a> {
+    /// The report.
+    pub report: &'a Report,
+    /// The registered, cleaned scan (design frame).
+    pub positions: &'a [crate::geom::Point3<f64>],
+    /// The design surfaces, in report order.
+    pub surfaces: &'a [Surface],
+    /// Indices into `positions` assigned to each surface.
+    pub assigned: &'a [Vec<u32>],
+    /// Creation time of the BCF topics (seconds since the epoch; the scan file's mtime keeps
+    /// the archive reproducible).
+    pub created_unix_s: u64,
+}
+
+/// The files [`write_all`] writes.
+pub const FILES: [&str; 6] = [
+    "report.json",
+    "surfaces.csv",
+    "report.html",
+    "deviations.ply",
+    "design_foul.ply",
+    "issues.bcfzip",
+];
+
+/// Writes every report file into `dir`; returns their names ([`FILES`]).
+pub fn write_all(
+    dir: &std::path::Path,
+    inp: &ReportInputs<'_>,
+) -> crate::error::Result<[&'static str; 6]> {
+    let r = inp.report;
+    json::write_report(&dir.join(FILES[0]), r)?;
+    csv::write_surfaces_csv(&dir.join(FILES[1]), r)?;
+    let d = deviations::point_distances(inp.positions, inp.surfaces, inp.assigned);
+    html::write_html(&dir.join(FILES[2]), r, inp.surfaces, &d)?;
+    deviations::write_deviations(&dir.join(FILES[3]), inp.positions, &d)?;
+    deviations::write_design_foul(&dir.join(FILES[4]), r, inp.surfaces)?;
+    bcf::write_bcf(&dir.join(FILES[5]), r, &bcf::rfc3339(inp.created_unix_s))?;
+    Ok(FILES)
 }
 
 /// Rounds to 0.1 µm (or 1e-6 relative for unitless values): keeps the JSON readable and free of
@@ -266,5 +341,154 @@ pub fn design_surface_report(design: &Design, s: &Surface) -> SurfaceReport {
         foul: None,
         uncertainty_m: None,
         ends: None,
+        side_kinds: None,
+        limits_m: None,
+        flatness: None,
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::geom::{PlaneFrame, Point2, Point3, UnitVector3, Vector3};
+
+    /// A box building 5.5 x 4 x 3 m: south and north walls (w1), east wall (w2), slab top (s1),
+    /// two column faces (c1). Shared by the report writers' tests.
+    pub(crate) fn sample_surfaces() -> Vec<Surface> {
+        let mk =
+            |id: &str, element: usize, o: [f64; 3], n: [f64; 3], w: f64, h: f64, zone: bool| {
+                let frame = PlaneFrame::with_surface_axes(
+                    Point3::from(o),
+                    UnitVector3::new_normalize(Vector3::from(n)),
+                );
+                let ring = vec![
+                    Point2::new(-w / 2.0, -h / 2.0),
+                    Point2::new(w / 2.0, -h / 2.0),
+                    Point2::new(w / 2.0, h / 2.0),
+                    Point2::new(-w / 2.0, h / 2.0),
+                ];
+                Surface {
+                    id: id.into(),
+                    element,
+                    frame,
+                    rings: vec![ring],
+                    centroid: Point3::from(o),
+                    area: w * h,
+                    extent: [[-w / 2.0, w / 2.0], [-h / 2.0, h / 2.0]],
+                    zone: zone.then(|| "z_ext_1".to_string()),
+                    zone_kind: zone.then_some(ZoneKind::Exterior),
+                }
+            };
+        vec![
+            mk(
+                "w1:0",
+                0,
+                [2.75, 0.0, 1.5],
+                [0.0, -1.0, 0.0],
+                5.5,
+                3.0,
+                true,
+            ),
+            mk("w1:1", 0, [2.75, 4.0, 1.5], [0.0, 1.0, 0.0], 5.5, 3.0, true),
+            mk("w2:0", 1, [5.5, 2.0, 1.5], [1.0, 0.0, 0.0], 4.0, 3.0, true),
+            mk("s1:0", 2, [2.75, 2.0, 3.0], [0.0, 0.0, 1.0], 5.5, 4.0, true),
+            mk("c1:0", 3, [1.0, 1.0, 1.5], [1.0, 0.0, 0.0], 0.3, 3.0, false),
+            mk(
+                "c1:1",
+                3,
+                [0.85, 0.85, 1.5],
+                [0.0, -1.0, 0.0],
+                0.3,
+                3.0,
+                false,
+            ),
+        ]
+    }
+
+    /// A report over [`sample_surfaces`]: w1:0 out of limits (foul 2), w1:1 ok, w2:0
+    /// undecidable, s1:0 ok, c1:0 not found, c1:1 insufficient coverage.
+    pub(crate) fn sample_report() -> Report {
+        let surfaces = sample_surfaces();
+        let mut design = Design::default();
+        for name in ["w1", "w2", "s1", "c1"] {
+            design.elements.push(crate::design::Element {
+                name: name.into(),
+                mesh: Default::default(),
+                ifc_guid: (name == "w1").then(|| "2O2Fr$t4X7Zf8NOew3FLOH".to_string()),
+                ifc_class: (name == "w1").then(|| "IfcWall".to_string()),
+                storey: None,
+            });
+        }
+        let statuses = [
+            (Status::OutOfLimits, Some(2), [5.62, 3.0]),
+            (Status::Ok, Some(0), [5.51, 3.0]),
+            (Status::Undecidable, Some(0), [4.079, 3.0]),
+            (Status::Ok, Some(0), [5.5, 4.0]),
+            (Status::NotFound, None, [0.0, 0.0]),
+            (Status::InsufficientCoverage, None, [0.0, 0.0]),
+        ];
+        let reports: Vec<SurfaceReport> = surfaces
+            .iter()
+            .zip(statuses)
+            .map(|(s, (st, foul, built))| {
+                let mut r = design_surface_report(&design, s);
+                r.status = st;
+                r.foul = foul;
+                r.limits_m = Some([vec![0.1, 0.02 * s.dims()[0]], vec![0.1, 0.02 * s.dims()[1]]]);
+                r.side_kinds = Some([
+                    crate::judge::SideKind::Plan,
+                    crate::judge::SideKind::Elevation,
+                ]);
+                if foul.is_some() {
+                    let d = s.dims();
+                    r.scan_region = Some("r1".into());
+                    r.coverage = Some(0.9);
+                    r.built_dims_m = Some(built.map(Some));
+                    r.delta_m = Some([0, 1].map(|k| Some(r6(built[k] - d[k]))));
+                    r.delta_pct = Some([0, 1].map(|k| Some(r6((built[k] - d[k]) / d[k] * 100.0))));
+                    r.offset_m = Some(0.003);
+                    r.uncertainty_m = Some([0.004, 0.004]);
+                }
+                r
+            })
+            .collect();
+        Report {
+            schema: SCHEMA,
+            design: DesignInfo {
+                path: "/data/house.obj".into(),
+                elements: 4,
+                surfaces: reports.len(),
+            },
+            scan: ScanInfo {
+                path: "/data/house.laz".into(),
+                points_read: 1000,
+                points_used: 900,
+            },
+            registration: RegistrationInfo {
+                transform: [
+                    [1.0, 0.0, 0.0, 0.0],
+                    [0.0, 1.0, 0.0, 0.0],
+                    [0.0, 0.0, 1.0, 0.0],
+                    [0.0, 0.0, 0.0, 1.0],
+                ],
+                rmse_m: 0.004,
+                fitness: 0.97,
+                iterations: 12,
+            },
+            summary: Summary::from_surfaces(&reports, 0),
+            surfaces: reports,
+            rules: RulesInfo::of(&crate::judge::Rules::greek_nok()),
+            processing: ProcessingInfo::default(),
+        }
+    }
+
+    #[test]
+    fn greek_rules_info_keeps_the_contract_numbers() {
+        let r = sample_report();
+        let v = serde_json::to_value(&r.rules).unwrap();
+        assert_eq!(v["name"], "greek-nok");
+        assert_eq!(v["abs_m"], 0.1);
+        assert_eq!(v["rel_pct"], 2.0);
+        assert_eq!(r.summary.out_of_limits, 1);
     }
 }

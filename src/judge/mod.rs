@@ -5,6 +5,11 @@
 //! expanded measurement uncertainty. In between the honest answer is "undecidable": a 5 cm
 //! column protrusion has a 2 % limit of 1 mm, which no laser scan resolves.
 
+pub mod flatness;
+pub mod rules;
+pub mod sides;
+
+pub use rules::{Limit, Rules, SideKind};
 use serde::Serialize;
 
 /// A dimensional tolerance: a side is within limits when |Δ| ≤ `abs_m` AND |Δ| ≤ `rel`·design.
@@ -26,33 +31,6 @@ impl Tolerance {
     /// The two limits for a side of this design length, in metres.
     pub fn limits(&self, design_m: f64) -> [f64; 2] {
         [self.abs_m, self.rel * design_m.abs()]
-    }
-}
-
-/// A named rule set (tolerance presets).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Rules {
-    /// Preset or file name.
-    pub name: String,
-    /// Tolerance applied to every side.
-    pub tolerance: Tolerance,
-}
-
-impl Rules {
-    /// Looks up a preset by name.
-    pub fn preset(name: &str) -> Option<Rules> {
-        match name {
-            "greek-nok" => Some(Rules {
-                name: name.to_string(),
-                tolerance: Tolerance::GREEK_NOK,
-            }),
-            _ => None,
-        }
-    }
-
-    /// Names of the built-in presets.
-    pub fn preset_names() -> &'static [&'static str] {
-        &["greek-nok"]
     }
 }
 
@@ -81,12 +59,22 @@ pub struct SideJudgement {
 
 /// Judges a side of design length `design_m` measured `built_m` with expanded uncertainty `u_m`.
 pub fn judge_side(tol: &Tolerance, design_m: f64, built_m: f64, u_m: f64) -> SideJudgement {
-    let dev = (built_m - design_m).abs();
+    judge_limits(&tol.limits(design_m), design_m, built_m, u_m)
+}
+
+/// Judges a side against a set of limits (metres), all of which must hold; ISO 14253-1: a
+/// limit counts as exceeded only beyond the expanded uncertainty `u_m`, conformance is proven
+/// only within the tightest limit by more than `u_m`.
+pub fn judge_limits(limits: &[f64], design_m: f64, built_m: f64, u_m: f64) -> SideJudgement {
+    judge_deviation(limits, (built_m - design_m).abs(), u_m)
+}
+
+/// Judges a non-negative deviation (a length error or a flatness Stichmaß) against limits.
+pub fn judge_deviation(limits: &[f64], dev: f64, u_m: f64) -> SideJudgement {
     let u = u_m.max(0.0);
-    let limits = tol.limits(design_m);
     let foul_raw = limits.iter().filter(|&&l| dev > l).count() as u8;
     let foul = limits.iter().filter(|&&l| dev - u > l).count() as u8;
-    let tightest = limits[0].min(limits[1]);
+    let tightest = limits.iter().copied().fold(f64::INFINITY, f64::min);
     let verdict = if foul > 0 {
         Verdict::OutOfLimits
     } else if dev + u <= tightest {
@@ -164,10 +152,26 @@ mod tests {
 
     #[test]
     fn presets_resolve() {
+        let g = Rules::preset("greek-nok").unwrap();
         assert_eq!(
-            Rules::preset("greek-nok").map(|r| r.tolerance),
-            Some(Tolerance::GREEK_NOK)
+            g.side_limits("w1", None, SideKind::Plan, 7.0),
+            Tolerance::GREEK_NOK.limits(7.0).to_vec()
         );
         assert!(Rules::preset("nope").is_none());
+    }
+
+    #[test]
+    fn one_limit_tables_foul_at_most_once() {
+        use Verdict::*;
+        // DIN 18202 plan 3-6 m: 16 mm.
+        let l = [0.016];
+        let j = |b: f64, u: f64| {
+            let s = judge_limits(&l, 5.0, b, u);
+            (s.verdict, s.foul)
+        };
+        assert_eq!(j(5.010, 0.004), (Ok, 0));
+        assert_eq!(j(5.014, 0.004), (Undecidable, 0));
+        assert_eq!(j(4.970, 0.004), (OutOfLimits, 1));
+        assert_eq!(judge_limits(&[], 5.0, 9.0, 0.0).verdict, Ok);
     }
 }
