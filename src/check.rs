@@ -398,15 +398,13 @@ fn judge_surface(
         el.map(|e| e.name.as_str()).unwrap_or_default(),
         el.and_then(|e| e.ifc_class.as_deref()),
     );
-    let limits = [0, 1].map(|k| {
-        rules
-            .side_limits(name, class, found.kinds[k], design_dims[k])
-            .into_iter()
-            .map(report::r6)
-            .collect::<Vec<f64>>()
-    });
+    let limits = [0, 1].map(|k| rules.side_limits(name, class, found.kinds[k], design_dims[k]));
     r.side_kinds = Some(found.kinds);
-    r.limits_m = Some(limits.clone());
+    r.limits_m = Some(
+        limits
+            .clone()
+            .map(|l| l.into_iter().map(report::r6).collect()),
+    );
     let (Some(m), Some(meas)) = (found.m, found.meas) else {
         if let Some(m) = found.m {
             r.scan_region = Some(m.region_label.clone());
@@ -494,8 +492,16 @@ pub fn write_outputs(out: &Path, outcome: &CheckOutcome) -> Result<()> {
         },
     )?;
     for name in names {
+        let from = stage.path().join(name);
+        // Temporary files are private (0600); reports are for sharing.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::set_permissions(&from, std::fs::Permissions::from_mode(0o644))
+                .map_err(|e| Error::io(&from, e))?;
+        }
         let to = out.join(name);
-        std::fs::rename(stage.path().join(name), &to).map_err(|e| Error::io(&to, e))?;
+        std::fs::rename(&from, &to).map_err(|e| Error::io(&to, e))?;
     }
     Ok(())
 }

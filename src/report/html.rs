@@ -60,7 +60,7 @@ th{background:#f0f0f4;position:sticky;top:0;cursor:pointer;user-select:none}
 td.l,th.l{text-align:left}
 .st{display:inline-block;border-radius:4px;padding:0 6px;color:#fff}
 .st-insufficient_coverage{color:#333;background:repeating-linear-gradient(45deg,#ddd 0 4px,#aaa 4px 6px)}
-.views{display:grid;grid-template-columns:repeat(auto-fit,minmax(300px,1fr));gap:10px}
+.views{display:grid;grid-template-columns:repeat(auto-fit,minmax(320px,1fr));gap:10px}
 figure{margin:0}figcaption{font-size:.9em;color:#444}
 svg{width:100%;height:auto;background:#fafafa;border:1px solid #e3e3e8;border-radius:4px}
 .legend span{display:inline-block;margin:2px 10px 2px 0;font-size:.9em}
@@ -172,7 +172,8 @@ fn verdict(h: &mut String, r: &Report) {
 
 fn registration(h: &mut String, r: &Report) {
     let g = &r.registration;
-    let quality = if g.rmse_m <= 0.01 && g.fitness >= 0.5 {
+    // Fitness counts clutter against it (scaffolds, cars, ground), so the residual decides.
+    let quality = if g.rmse_m <= 0.01 {
         "good"
     } else if g.rmse_m <= 0.03 {
         "fair: check the alignment"
@@ -250,10 +251,19 @@ fn views(h: &mut String, r: &Report, surfaces: &[Surface]) {
 }
 
 fn svg_view(h: &mut String, v: &View, r: &Report, surfaces: &[Surface]) {
-    // Project every surface facing the viewer; rings in screen coordinates.
+    // Project every surface facing the viewer; rings in screen coordinates. Surfaces seen
+    // edge-on (walls in the plan) are drawn as thick lines on top, so the plan shows them.
     let mut items: Vec<(f64, usize, Vec<Vec<[f64; 2]>>, [f64; 2])> = Vec::new();
+    let mut edges: Vec<(usize, [f64; 2], [f64; 2])> = Vec::new();
     for (i, s) in surfaces.iter().enumerate() {
-        if s.frame.normal.dot(&v.toward) < 0.2 {
+        let facing = s.frame.normal.dot(&v.toward);
+        if facing.abs() < 0.05 {
+            if let Some(e) = edge_on(s, v) {
+                edges.push((i, e.0, e.1));
+            }
+            continue;
+        }
+        if facing < 0.2 {
             continue;
         }
         let rings: Vec<Vec<[f64; 2]>> = s
@@ -272,14 +282,14 @@ fn svg_view(h: &mut String, v: &View, r: &Report, surfaces: &[Surface]) {
         items.push((c.dot(&v.toward), i, rings, [c.dot(&v.right), c.dot(&v.up)]));
     }
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for (_, _, rings, _) in &items {
-        for p in rings.iter().flatten() {
-            lo = [lo[0].min(p[0]), lo[1].min(p[1])];
-            hi = [hi[0].max(p[0]), hi[1].max(p[1])];
-        }
+    let edge_pts: Vec<[f64; 2]> = edges.iter().flat_map(|e| [e.1, e.2]).collect();
+    let ring_pts = items.iter().flat_map(|it| it.2.iter().flatten());
+    for p in ring_pts.chain(&edge_pts) {
+        lo = [lo[0].min(p[0]), lo[1].min(p[1])];
+        hi = [hi[0].max(p[0]), hi[1].max(p[1])];
     }
     let _ = write!(h, "<figure><figcaption>{}</figcaption>", v.name);
-    if items.is_empty() || !(hi[0] > lo[0]) || !(hi[1] > lo[1]) {
+    if (items.is_empty() && edges.is_empty()) || !(hi[0] > lo[0]) || !(hi[1] > lo[1]) {
         h.push_str("<p class=\"muted\">no surface faces this way</p></figure>");
         return;
     }
@@ -288,7 +298,7 @@ fn svg_view(h: &mut String, v: &View, r: &Report, surfaces: &[Surface]) {
     let pad = 0.04 * w.max(ht);
     let scale = 1000.0 / (w + 2.0 * pad);
     let (vw, vh) = (1000.0f64, (ht + 2.0 * pad) * scale);
-    let font = (vw.max(vh) * 0.014).max(8.0);
+    let font = vw.max(vh) * 0.022;
     let x = |p: f64| (p - lo[0] + pad) * scale;
     let y = |p: f64| (hi[1] - p + pad) * scale;
     let _ = write!(
@@ -326,11 +336,46 @@ fn svg_view(h: &mut String, v: &View, r: &Report, surfaces: &[Surface]) {
             status_word(rep.status)
         );
     }
-    for (_, i, _, c) in &items {
-        if let Some(rep) = r.surfaces.get(*i) {
+    let stroke = vw.max(vh) * 0.008;
+    for (i, a, b) in &edges {
+        let Some(rep) = r.surfaces.get(*i) else {
+            continue;
+        };
+        let col = if rep.status == Status::InsufficientCoverage {
+            "#aaaaaa".to_string()
+        } else {
+            css_rgb(status_rgb(rep))
+        };
+        let _ = write!(
+            h,
+            "<line x1=\"{:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke=\"{col}\" stroke-width=\"{stroke:.1}\" stroke-linecap=\"butt\"><title>{}: {}</title></line>",
+            x(a[0]),
+            y(a[1]),
+            x(b[0]),
+            y(b[1]),
+            esc(&rep.design.id),
+            status_word(rep.status)
+        );
+    }
+    let labelled = items
+        .iter()
+        .map(|(_, i, rings, c)| (*i, *c, ring_size(rings)))
+        // Edge-on labels only in the plan (walls); in elevations they are reveals, whose
+        // labels would crowd the openings.
+        .chain(edges.iter().filter(|_| v.toward.z > 0.5).map(|(i, a, b)| {
+            let c = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+            (*i, c, [(a[0] - b[0]).hypot(a[1] - b[1]), 0.0])
+        }));
+    for (i, c, size) in labelled {
+        if let Some(rep) = r.surfaces.get(i) {
+            // As large as fits across the surface, but readable: between 40 % and 100 % of the
+            // base size (small surfaces get small labels rather than none).
+            let chars = rep.design.id.chars().count().max(1) as f64;
+            let fit = size[0] * scale / (0.6 * chars);
+            let font = fit.clamp(font * 0.4, font);
             let _ = write!(
                 h,
-                "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"{font:.0}\" text-anchor=\"middle\" fill=\"#111\" stroke=\"#fff\" stroke-width=\"{:.1}\" paint-order=\"stroke\">{}</text>",
+                "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"{font:.0}\" text-anchor=\"middle\" dominant-baseline=\"middle\" fill=\"#111\" stroke=\"#fff\" stroke-width=\"{:.1}\" paint-order=\"stroke\">{}</text>",
                 x(c[0]),
                 y(c[1]),
                 font * 0.25,
@@ -385,6 +430,41 @@ fn envelope(h: &mut String, r: &Report) {
         }
     }
     h.push_str("</tbody></table></div></section>\n");
+}
+
+/// Width and height of a projected polygon's outer ring.
+fn ring_size(rings: &[Vec<[f64; 2]>]) -> [f64; 2] {
+    let Some(outer) = rings.first() else {
+        return [0.0; 2];
+    };
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in outer {
+        lo = [lo[0].min(p[0]), lo[1].min(p[1])];
+        hi = [hi[0].max(p[0]), hi[1].max(p[1])];
+    }
+    [hi[0] - lo[0], hi[1] - lo[1]]
+}
+
+/// The screen segment of a surface seen edge-on: its extent along the in-plane direction
+/// that is not the view direction, at the surface's lowest (plan) or nearest point.
+fn edge_on(s: &Surface, v: &View) -> Option<([f64; 2], [f64; 2])> {
+    let pts: Vec<[f64; 2]> = s
+        .rings
+        .first()?
+        .iter()
+        .map(|q| {
+            let p = s.frame.to_3d(q).coords;
+            [p.dot(&v.right), p.dot(&v.up)]
+        })
+        .collect();
+    let (a, b) = pts
+        .iter()
+        .flat_map(|a| pts.iter().map(move |b| (*a, *b)))
+        .max_by(|x, y| {
+            let d = |(a, b): &([f64; 2], [f64; 2])| (a[0] - b[0]).hypot(a[1] - b[1]);
+            d(x).total_cmp(&d(y))
+        })?;
+    ((a[0] - b[0]).hypot(a[1] - b[1]) > 1e-6).then_some((a, b))
 }
 
 fn opt(x: Option<f64>, p: usize) -> String {
