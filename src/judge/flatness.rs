@@ -11,7 +11,7 @@
 use super::rules::interpolate;
 use super::{judge_deviation, Verdict};
 use crate::design::Surface;
-use crate::geom::Point3;
+use crate::geom::{Point2, Point3};
 use serde::Serialize;
 
 /// Straightedge lengths of DIN 18202 Table 3, metres.
@@ -22,6 +22,12 @@ const STRIPS: usize = 12;
 const STARTS: usize = 48;
 /// Cells with fewer points than this are gaps in the profile.
 const MIN_CELL_POINTS: usize = 1;
+/// DIN 18202 measures flatness away from the edges (10 cm), where creases and neighbouring
+/// elements would count as unevenness.
+const EDGE_MARGIN_M: f64 = 0.10;
+/// Profile cells are at least this many mean point spacings long, so that each cell's median
+/// rests on several points.
+const CELL_SPACINGS: f64 = 1.5;
 
 /// The Stichmaß found at one measuring-point spacing.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -69,6 +75,27 @@ impl FlatnessReport {
     }
 }
 
+/// Distance from `q` to the nearest edge of any ring (frame coordinates).
+pub fn boundary_distance(rings: &[Vec<Point2<f64>>], q: &Point2<f64>) -> f64 {
+    let mut best = f64::INFINITY;
+    for r in rings {
+        for (i, a) in r.iter().enumerate() {
+            let Some(b) = r.get((i + 1) % r.len()) else {
+                continue;
+            };
+            let ab = b - a;
+            let len2 = ab.norm_squared();
+            let t = if len2 > 0.0 {
+                ((q - a).dot(&ab) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            best = best.min((a + ab * t - q).norm());
+        }
+    }
+    best
+}
+
 /// Flatness of every surface from its assigned points (`None` where too few), in parallel.
 pub fn flatness_all(
     surfaces: &[Surface],
@@ -98,32 +125,33 @@ pub fn flatness(
     points: &[u32],
     cell: f64,
 ) -> Option<FlatnessReport> {
-    let cell = cell.max(0.005);
     let pts: Vec<([f64; 2], f64)> = points
         .iter()
         .filter_map(|&i| positions.get(i as usize))
-        .map(|p| {
+        .filter_map(|p| {
             let q = s.frame.to_2d(p);
-            ([q.x, q.y], s.frame.height(p))
+            (boundary_distance(&s.rings, &q) >= EDGE_MARGIN_M)
+                .then(|| ([q.x, q.y], s.frame.height(p)))
         })
         .collect();
     if pts.len() < 10 {
         return None;
     }
+    let spacing = (s.area.max(0.0) / pts.len() as f64).sqrt();
+    let cell = cell.max(CELL_SPACINGS * spacing).max(0.005);
     let profiles: Vec<Profile> = (0..2).flat_map(|a| profiles(&pts, a, cell)).collect();
     let longest = profiles
         .iter()
         .filter_map(|p| Some(p.last()?.0 - p.first()?.0))
         .fold(0.0, f64::max);
+    // A straightedge needs cells between its supports to measure anything.
     let mut spacings: Vec<f64> = SPACINGS_M
         .iter()
         .copied()
-        .filter(|&s| s <= longest)
+        .filter(|&s| s <= longest && s >= 2.5 * cell)
         .collect();
-    if longest >= SPACINGS_M[0]
-        && spacings.last().is_some_and(|&l| longest > l + cell)
-        && longest < 15.0
-    {
+    let clipped = spacings.last().is_none_or(|&l| longest > l + cell);
+    if longest >= 2.5 * cell && clipped && longest < SPACINGS_M[4] {
         spacings.push(longest);
     }
     if spacings.is_empty() {
@@ -303,9 +331,10 @@ mod tests {
         let mut r = run(&s, &pts);
         let sp: Vec<f64> = r.at.iter().map(|a| a.spacing_m).collect();
         assert_eq!(sp[..3], [0.1, 1.0, 4.0], "{sp:?}");
+        // Clipped to the wall, less the 10 cm edge margins (cell centres: 5.78 m).
         assert!(
-            sp.len() == 4 && (sp[3] - 6.0).abs() < 0.03,
-            "clipped to the wall: {sp:?}"
+            sp.len() == 4 && (sp[3] - 5.78).abs() < 0.03,
+            "clipped: {sp:?}"
         );
         for a in &r.at {
             assert!(a.deviation_m < 0.002, "{a:?}");

@@ -63,33 +63,13 @@ pub fn signed_distance(s: &Surface, p: &Point3<f64>) -> f64 {
     if inside_rings(&s.rings, &q) {
         return h;
     }
-    let e = boundary_distance(&s.rings, &q);
+    let e = crate::judge::flatness::boundary_distance(&s.rings, &q);
     let d = (h * h + e * e).sqrt();
     if h < 0.0 {
         -d
     } else {
         d
     }
-}
-
-fn boundary_distance(rings: &[Vec<Point2<f64>>], q: &Point2<f64>) -> f64 {
-    let mut best = f64::INFINITY;
-    for r in rings {
-        for (i, a) in r.iter().enumerate() {
-            let Some(b) = r.get((i + 1) % r.len()) else {
-                continue;
-            };
-            let ab = b - a;
-            let len2 = ab.norm_squared();
-            let t = if len2 > 0.0 {
-                ((q - a).dot(&ab) / len2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            best = best.min((a + ab * t - q).norm());
-        }
-    }
-    best
 }
 
 /// Per point, the signed distance to the design: to its assigned surface when it has one,
