@@ -225,9 +225,10 @@ fn print_summary(o: &check::CheckOutcome, out: &std::path::Path) {
             "OUT OF LIMITS"
         }
     );
+    println!("report: {}", out.join("report.json").display());
     println!(
-        "report: {} (also report.html, surfaces.csv, deviations.ply, design_foul.ply, issues.bcfzip)",
-        out.join("report.json").display()
+        "open {} in a browser; heat map: deviations.ply, design_foul.ply; BCF: issues.bcfzip",
+        out.join("report.html").display()
     );
 }
 

@@ -15,7 +15,7 @@ fn plumb() -> Command {
 
 fn small_case(dir: &Path, k: u8) -> CaseFiles {
     let opts = ScanOptions {
-        target_points: 150_000,
+        target_points: 80_000,
         seed: 5,
         ..ScanOptions::default()
     };

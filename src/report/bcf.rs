@@ -286,7 +286,7 @@ pub fn viewpoint_xml(t: &Topic<'_>, s: &SurfaceReport) -> String {
     }
     x.push_str("    <Visibility DefaultVisibility=\"true\"/>\n  </Components>\n");
     x.push_str("  <PerspectiveCamera>\n");
-    x.push_str(&xyz("CameraViewPoint", eye).replace("\n    ", "\n    "));
+    x.push_str(&xyz("CameraViewPoint", eye));
     x.push_str(&xyz("CameraDirection", dir));
     x.push_str(&xyz("CameraUpVector", up));
     let _ = writeln!(x, "    <FieldOfView>{FOV_DEG}</FieldOfView>");

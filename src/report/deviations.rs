@@ -246,7 +246,7 @@ mod tests {
         let s = square_with_hole();
         let mut r = crate::report::tests::sample_report();
         r.surfaces.truncate(1);
-        let (m, c) = foul_mesh(&r, &[s.clone()]);
+        let (m, c) = foul_mesh(&r, std::slice::from_ref(&s));
         assert_eq!(m.faces.len(), c.len());
         for f in &m.faces {
             assert!(m.face_normal(f).unwrap().dot(&s.frame.normal) > 0.99);
@@ -270,6 +270,39 @@ mod tests {
         );
         let all = point_distances(&[on + n * 0.01, hole], &[s], &[vec![]]);
         assert!((all[0] - 0.01).abs() < 1e-6 && (all[1] as f64 - d).abs() < 1e-6);
+    }
+
+    #[test]
+    fn ply_headers_carry_the_scalar_field_and_colours() {
+        let dir = tempfile::tempdir().unwrap();
+        let s = square_with_hole();
+        let pts = vec![Point3::new(1.0, 0.02, 1.0), Point3::new(3.0, -0.01, 2.0)];
+        let d = point_distances(&pts, std::slice::from_ref(&s), &[vec![0, 1]]);
+        let p = dir.path().join("deviations.ply");
+        write_deviations(&p, &pts, &d).unwrap();
+        let bytes = std::fs::read(&p).unwrap();
+        let text = String::from_utf8_lossy(&bytes);
+        let header = &text[..text.find("end_header").unwrap()];
+        assert!(header.contains("element vertex 2\n"), "{header}");
+        assert!(header.contains("property uchar red\nproperty uchar green\nproperty uchar blue\nproperty float scalar_distance\n"), "{header}");
+        // 3 doubles + 3 bytes + 1 float per point after the header.
+        let body = bytes.len() - (text.find("end_header\n").unwrap() + 11);
+        assert_eq!(body, 2 * (24 + 3 + 4));
+        // The wall faces -y: a point at y = +0.02 is 2 cm behind it.
+        assert!(
+            (d[0] + 0.02).abs() < 1e-6 && (d[1] - 0.01).abs() < 1e-6,
+            "{d:?}"
+        );
+        let mut r = crate::report::tests::sample_report();
+        r.surfaces.truncate(1);
+        let q = dir.path().join("design_foul.ply");
+        write_design_foul(&q, &r, &[s]).unwrap();
+        let text = String::from_utf8_lossy(&std::fs::read(&q).unwrap()).into_owned();
+        assert!(
+            text.contains("element vertex 8\n") && text.contains("element face 8\n"),
+            "{}",
+            &text[..300]
+        );
     }
 
     #[test]

@@ -250,10 +250,13 @@ fn views(h: &mut String, r: &Report, surfaces: &[Surface]) {
     h.push_str("</div><p class=\"muted\">Each view shows the surfaces facing the viewer, far ones first; hover a surface for its verdict.</p></section>\n");
 }
 
+/// A surface in a view: depth towards the viewer, index, screen rings, screen centroid.
+type Projected = (f64, usize, Vec<Vec<[f64; 2]>>, [f64; 2]);
+
 fn svg_view(h: &mut String, v: &View, r: &Report, surfaces: &[Surface]) {
     // Project every surface facing the viewer; rings in screen coordinates. Surfaces seen
     // edge-on (walls in the plan) are drawn as thick lines on top, so the plan shows them.
-    let mut items: Vec<(f64, usize, Vec<Vec<[f64; 2]>>, [f64; 2])> = Vec::new();
+    let mut items: Vec<Projected> = Vec::new();
     let mut edges: Vec<(usize, [f64; 2], [f64; 2])> = Vec::new();
     for (i, s) in surfaces.iter().enumerate() {
         let facing = s.frame.normal.dot(&v.toward);
@@ -289,7 +292,7 @@ fn svg_view(h: &mut String, v: &View, r: &Report, surfaces: &[Surface]) {
         hi = [hi[0].max(p[0]), hi[1].max(p[1])];
     }
     let _ = write!(h, "<figure><figcaption>{}</figcaption>", v.name);
-    if (items.is_empty() && edges.is_empty()) || !(hi[0] > lo[0]) || !(hi[1] > lo[1]) {
+    if (items.is_empty() && edges.is_empty()) || hi[0] <= lo[0] || hi[1] <= lo[1] {
         h.push_str("<p class=\"muted\">no surface faces this way</p></figure>");
         return;
     }
@@ -510,10 +513,10 @@ fn counts(list: &[&SurfaceReport]) -> [usize; 5] {
     ]
 }
 
-fn grouped<'a>(
-    r: &'a Report,
+fn grouped(
+    r: &Report,
     key: impl Fn(&SurfaceReport) -> String,
-) -> Vec<(String, Vec<&'a SurfaceReport>)> {
+) -> Vec<(String, Vec<&SurfaceReport>)> {
     let mut out: Vec<(String, Vec<&SurfaceReport>)> = Vec::new();
     for s in &r.surfaces {
         let k = key(s);
