@@ -708,13 +708,18 @@ pub fn histogram_bins(d: &[f32]) -> (Vec<usize>, usize, usize) {
     (bins, below, above)
 }
 
+/// Points farther than this from every design surface are clutter or ground, not the building.
+const NEAR_M: f64 = 0.5;
+
 fn histogram(h: &mut String, d: &[f32]) {
-    let (bins, below, above) = histogram_bins(d);
-    let mut abs: Vec<f64> = d
+    let near: Vec<f32> = d
         .iter()
-        .filter(|x| x.is_finite())
-        .map(|x| (*x as f64).abs())
+        .copied()
+        .filter(|x| x.is_finite() && (*x as f64).abs() <= NEAR_M)
         .collect();
+    let far = d.len() - near.len();
+    let (bins, below, above) = histogram_bins(&near);
+    let mut abs: Vec<f64> = near.iter().map(|x| (*x as f64).abs()).collect();
     h.push_str("<section><h2>Point-to-design distances</h2>");
     if abs.is_empty() {
         h.push_str("<p class=\"muted\">no points</p></section>");
@@ -724,7 +729,7 @@ fn histogram(h: &mut String, d: &[f32]) {
     let q = |f: f64| abs[((abs.len() - 1) as f64 * f).round() as usize];
     let _ = write!(
         h,
-        "<div class=\"kv\"><div><span>points</span>{}</div><div><span>median |d|</span>{:.1} mm</div><div><span>95 % of |d| below</span>{:.1} mm</div><div><span>beyond ±50 mm</span>{} / {}</div></div>",
+        "<div class=\"kv\"><div><span>points within {NEAR_M} m of the design</span>{}</div><div><span>farther (clutter, ground)</span>{far}</div><div><span>median |d|</span>{:.1} mm</div><div><span>95 % of |d| below</span>{:.1} mm</div><div><span>beyond -50 / +50 mm</span>{} / {}</div></div>",
         abs.len(),
         q(0.5) * 1000.0,
         q(0.95) * 1000.0,
@@ -759,13 +764,18 @@ fn histogram(h: &mut String, d: &[f32]) {
     );
     for mm in [-50, -25, 0, 25, 50] {
         let xx = 30.0 + (mm as f64 + 50.0) / 100.0 * (vw - 60.0);
+        let anchor = match mm {
+            -50 => "start",
+            50 => "end",
+            _ => "middle",
+        };
         let _ = write!(
             h,
-            "<text x=\"{xx:.1}\" y=\"{}\" font-size=\"16\" text-anchor=\"middle\">{mm:+} mm</text>",
+            "<text x=\"{xx:.1}\" y=\"{}\" font-size=\"16\" text-anchor=\"{anchor}\">{mm:+} mm</text>",
             base + 22.0
         );
     }
-    h.push_str("</svg><p class=\"muted\">Signed distance of every used scan point to its design surface (negative: behind the design face, positive: in front). Colours as in deviations.ply.</p></section>\n");
+    h.push_str("</svg><p class=\"muted\">Signed distance of the scan points near the design to their design surface (negative: behind the design face, positive: in front). Colours as in deviations.ply.</p></section>\n");
 }
 
 #[cfg(test)]
