@@ -461,6 +461,7 @@ pub(crate) mod tests {
                 path: "/data/house.obj".into(),
                 elements: 4,
                 surfaces: reports.len(),
+                skipped_entities: None,
             },
             scan: ScanInfo {
                 path: "/data/house.laz".into(),
