@@ -1,5 +1,6 @@
 //! Readers: scans stream out as [`PointChunk`]s; meshes and designs come out whole.
 
+pub mod e57;
 pub mod las;
 pub mod obj;
 pub mod ply;
@@ -42,7 +43,7 @@ pub enum Scan {
 }
 
 /// Extensions [`open_scan`] understands, for error messages.
-pub const SCAN_EXTENSIONS: &str = ".las .laz .ply .obj .xyz .txt .pts .csv";
+pub const SCAN_EXTENSIONS: &str = ".las .laz .e57 .ply .obj .xyz .txt .pts .csv";
 
 /// Opens a scan by extension (case-insensitive), after checking the file's magic bytes.
 pub fn open_scan(path: &Path) -> Result<Scan> {
@@ -50,6 +51,10 @@ pub fn open_scan(path: &Path) -> Result<Scan> {
         "las" | "laz" => {
             check_magic(path, b"LASF", "LAS/LAZ")?;
             Ok(Scan::Points(Box::new(las::open_las_points(path)?)))
+        }
+        "e57" => {
+            check_magic(path, b"ASTM-E57", "E57")?;
+            Ok(Scan::Points(Box::new(self::e57::open_e57_points(path)?)))
         }
         "ply" => {
             check_magic(path, b"ply", "PLY")?;
