@@ -9,13 +9,28 @@ use std::hash::{BuildHasherDefault, Hasher};
 /// (PCL packs keys into 32 bits and breaks at a few tens of metres with fine leaves).
 pub type VoxelKey = [i64; 3];
 
-/// A small multiplicative mixer for voxel keys; SipHash is needlessly slow for integer triples
-/// and hash order never leaks out because [`VoxelGrid::finish`] sorts by key.
+/// An FxHash-style word mixer with a murmur finaliser for voxel keys: SipHash is needlessly slow
+/// for integer triples, and hash order never leaks out because [`VoxelGrid::finish`] sorts by key.
+///
+/// `[i64; 3]` hashes as one 24-byte `write` (integer slices write their bytes at once) plus a
+/// length prefix, so `write` takes 8-byte words rather than bytes.
 #[derive(Default, Clone, Copy)]
 pub struct KeyHasher(u64);
 
+const SEED: u64 = 0x517c_c1b7_2722_0a95;
+
+impl KeyHasher {
+    #[inline]
+    fn mix(&mut self, w: u64) {
+        self.0 = (self.0.rotate_left(5) ^ w).wrapping_mul(SEED);
+    }
+}
+
 impl Hasher for KeyHasher {
+    #[inline]
     fn finish(&self) -> u64 {
+        // The finaliser spreads the low-entropy high bits (neighbouring voxels differ by 1)
+        // over the bits hashbrown uses for buckets and tags.
         let mut h = self.0;
         h ^= h >> 33;
         h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
@@ -23,14 +38,32 @@ impl Hasher for KeyHasher {
         h
     }
 
+    #[inline]
     fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 = (self.0 ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+        let mut words = bytes.chunks_exact(8);
+        for w in words.by_ref() {
+            let mut a = [0u8; 8];
+            a.copy_from_slice(w);
+            self.mix(u64::from_le_bytes(a));
+        }
+        for &b in words.remainder() {
+            self.mix(b as u64);
         }
     }
 
+    #[inline]
+    fn write_u64(&mut self, v: u64) {
+        self.mix(v);
+    }
+
+    #[inline]
     fn write_i64(&mut self, v: i64) {
-        self.0 = (self.0.rotate_left(21) ^ v as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        self.mix(v as u64);
+    }
+
+    #[inline]
+    fn write_usize(&mut self, v: usize) {
+        self.mix(v as u64);
     }
 }
 
@@ -191,6 +224,39 @@ mod tests {
         assert!(w
             .iter()
             .any(|p| (p.x - mean_x_even).abs() < 1e-6 && (p.z - (1.0e7 + 0.001)).abs() < 1e-6));
+    }
+
+    #[test]
+    fn ten_km_site_at_3cm_from_a_1e7_origin_keeps_exact_keys() {
+        let mut g = VoxelGrid::new(0.03);
+        let o = [1.0e7 + 0.004, 1.0e7 + 0.004, 100.004];
+        // Corners of a 10 km square site, 1 cm inside their voxels.
+        for (dx, dy) in [
+            (0.0, 0.0),
+            (10_000.0, 0.0),
+            (0.0, 10_000.0),
+            (10_000.0, 10_000.0),
+        ] {
+            g.add_point(&Point3::new(o[0] + dx, o[1] + dy, o[2]));
+        }
+        let keys: Vec<VoxelKey> = g.cells.keys().copied().collect();
+        let far = keys.iter().map(|k| k[0].max(k[1])).max().unwrap();
+        // 10 000 m / 3 cm = 333 333.33: the far corner is in voxel 333 333 along each axis.
+        assert_eq!(far, 333_333);
+        assert_eq!(g.voxels(), 4);
+    }
+
+    #[test]
+    fn key_hashes_of_neighbours_differ_in_their_low_bits() {
+        use std::hash::BuildHasher;
+        let b = KeyBuild::default();
+        let mut low: Vec<u64> = (0..64i64)
+            .map(|i| b.hash_one([i, 0i64, 0i64]) & 0x3ff)
+            .collect();
+        low.sort_unstable();
+        low.dedup();
+        // 64 neighbours into 1024 buckets: a poor hash would pile them into a few.
+        assert!(low.len() >= 55, "{}", low.len());
     }
 
     #[test]
