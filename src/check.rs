@@ -294,19 +294,25 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
     }
     let mut timings = Vec::new();
     let t0 = Instant::now();
-    // The design is prepared while the scan streams in (the slow, decode-bound part).
-    let (design, scan) = std::thread::scope(|s| {
-        let d = s.spawn(|| {
-            let t = Instant::now();
-            prepare_design(&opts.design, opts.zones.as_deref())
-                .map(|d| (d, t.elapsed().as_secs_f64()))
-        });
-        let scan = voxelise_scan(&opts.scan, opts.voxel, progress);
-        let design = d
-            .join()
-            .unwrap_or_else(|_| Err(Error::Usage("design preparation failed".into())));
-        (design, scan)
-    });
+    // The design is prepared while the scan streams in (the slow, decode-bound part); with a
+    // single thread allowed, one after the other.
+    let prepare = || {
+        let t = Instant::now();
+        prepare_design(&opts.design, opts.zones.as_deref()).map(|d| (d, t.elapsed().as_secs_f64()))
+    };
+    let (design, scan) = if rayon::current_num_threads() > 1 {
+        std::thread::scope(|s| {
+            let d = s.spawn(prepare);
+            let scan = voxelise_scan(&opts.scan, opts.voxel, progress);
+            let design = d
+                .join()
+                .unwrap_or_else(|_| Err(Error::Usage("design preparation failed".into())));
+            (design, scan)
+        })
+    } else {
+        let design = prepare();
+        (design, voxelise_scan(&opts.scan, opts.voxel, progress))
+    };
     let (design, t_design) = design?;
     let scan = scan?;
     timings.push(("design", t_design));
@@ -358,9 +364,11 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
     timings.push(("segment", t.elapsed().as_secs_f64()));
 
     let t = Instant::now();
+    progress.start("match", Some(design.surfaces.len() as u64));
     let match_opts = crate::matching::MatchOptions::default();
     let matching =
         crate::matching::match_surfaces(&design.surfaces, &registered, &regions, &match_opts);
+    progress.finish("match");
     timings.push(("match", t.elapsed().as_secs_f64()));
 
     let t = Instant::now();
@@ -374,7 +382,9 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         search_margin: match_opts.footprint_margin,
         ..Default::default()
     };
+    progress.start("measure", Some(design.surfaces.len() as u64));
     let measurements = measure::measure_all(&design.surfaces, &registered, &assigned, &mopts);
+    progress.finish("measure");
     timings.push(("measure", t.elapsed().as_secs_f64()));
 
     let surfaces: Vec<SurfaceReport> = design

@@ -251,10 +251,15 @@ impl Progress for Bars {
                 .unwrap_or_else(|_| ProgressStyle::default_bar())
                 .progress_chars("=> "),
             ),
-            None => ProgressBar::new_spinner().with_style(
-                ProgressStyle::with_template("{prefix:>9} {spinner} {human_pos} {per_sec}")
-                    .unwrap_or_else(|_| ProgressStyle::default_spinner()),
-            ),
+            None => {
+                let s = ProgressBar::new_spinner().with_style(
+                    ProgressStyle::with_template("{prefix:>9} {spinner} {human_pos} {elapsed}")
+                        .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+                );
+                // A stage without a count still shows that it is alive.
+                s.enable_steady_tick(std::time::Duration::from_millis(120));
+                s
+            }
         };
         let bar = multi.add(bar.with_prefix(stage.to_string()));
         if let Ok(mut m) = self.bars.lock() {

@@ -243,9 +243,16 @@ fn fresh_chunk(spare: &Receiver<PointChunk>) -> PointChunk {
 mod tests {
     use super::*;
 
+    /// A real sample from shared/data (beside the repository as CI lays it out, or /work/shared).
     fn shared_data(rel: &str) -> Option<PathBuf> {
-        let p = Path::new("/work/shared/data").join(rel);
-        p.exists().then_some(p)
+        let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+        [
+            manifest.join("../shared/data"),
+            PathBuf::from("/work/shared/data"),
+        ]
+        .into_iter()
+        .map(|r| r.join(rel))
+        .find(|p| p.exists())
     }
 
     fn read_all(p: &Path, max: usize) -> (PointChunk, u64) {

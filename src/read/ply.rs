@@ -510,6 +510,56 @@ pub struct PlyPoints {
     element: Element,
     layout: VertexLayout,
     next: u64,
+    fast: Option<FixedLayout>,
+}
+
+/// Where each used field sits in a fixed-size little-endian vertex record: binary LE vertex
+/// data without list properties is read a block of records at a time and decoded by offset.
+#[derive(Debug, Clone)]
+struct FixedLayout {
+    stride: usize,
+    pos: [(usize, Scalar); 3],
+    normal: Option<[(usize, Scalar); 3]>,
+    color: Option<[(usize, Scalar); 3]>,
+    buf: Vec<u8>,
+}
+
+impl FixedLayout {
+    fn new(encoding: Encoding, el: &Element, layout: &VertexLayout) -> Option<Self> {
+        if encoding != Encoding::BinaryLe || el.props.iter().any(|p| p.list_count.is_some()) {
+            return None;
+        }
+        let mut off = 0;
+        let mut pos = [(0, Scalar::F32); 3];
+        let mut normal = [(0, Scalar::F32); 3];
+        let mut color = [(0, Scalar::U8); 3];
+        for (p, role) in el.props.iter().zip(&layout.roles) {
+            match *role {
+                Role::Coord(k) => pos[k] = (off, p.ty),
+                Role::Normal(k) => normal[k] = (off, p.ty),
+                Role::Color(k) => color[k] = (off, p.ty),
+                Role::Skip => {}
+            }
+            off += p.ty.size();
+        }
+        Some(FixedLayout {
+            stride: off,
+            pos,
+            normal: layout.has_normals.then_some(normal),
+            color: layout.has_colors.then_some(color),
+            buf: Vec::new(),
+        })
+    }
+}
+
+/// A little-endian field of a record (0 if the record is too short, which the layout rules out).
+#[inline]
+fn le_field(rec: &[u8], (off, ty): (usize, Scalar)) -> f64 {
+    let mut b = [0u8; 8];
+    if let Some(src) = rec.get(off..off + ty.size()) {
+        b[..src.len()].copy_from_slice(src);
+    }
+    ty.decode(&b, false)
 }
 
 impl std::fmt::Debug for PlyPoints {
@@ -538,12 +588,14 @@ pub fn open_ply_points(path: &Path) -> Result<PlyPoints> {
         return Err(Error::input(path, None, "no vertices"));
     }
     let layout = VertexLayout::new(path, &element)?;
+    let fast = FixedLayout::new(header.encoding, &element, &layout);
     Ok(PlyPoints {
         path: path.to_path_buf(),
         stream,
         element,
         layout,
         next: 0,
+        fast,
     })
 }
 
@@ -554,6 +606,9 @@ impl PointSource for PlyPoints {
 
     fn read_chunk(&mut self, max: usize, out: &mut PointChunk) -> Result<usize> {
         let n = (self.element.count - self.next).min(max as u64);
+        if self.fast.is_some() {
+            return self.read_block(n as usize, out);
+        }
         for _ in 0..n {
             let index = self.next;
             let v = read_vertex(&mut self.stream, &self.element, &self.layout)
@@ -571,6 +626,48 @@ impl PointSource for PlyPoints {
             self.next += 1;
         }
         Ok(n as usize)
+    }
+}
+
+impl PlyPoints {
+    /// The fixed-layout path: one read for `n` records, then decoding by offset.
+    fn read_block(&mut self, n: usize, out: &mut PointChunk) -> Result<usize> {
+        let Some(fast) = self.fast.as_mut() else {
+            return Ok(0);
+        };
+        fast.buf.resize(n * fast.stride, 0);
+        if let Err(e) = self.stream.reader.read_exact(&mut fast.buf) {
+            let at = Some(format!("vertex {}, {}", self.next, self.stream.position()));
+            let what = match e.kind() {
+                std::io::ErrorKind::UnexpectedEof => format!(
+                    "truncated: file ended within vertices {}..{} of {}",
+                    self.next,
+                    self.next + n as u64,
+                    self.element.count
+                ),
+                _ => e.to_string(),
+            };
+            return Err(Error::input(&self.path, at, what));
+        }
+        self.stream.offset += fast.buf.len() as u64;
+        out.positions.reserve(n);
+        for (i, rec) in fast.buf.chunks_exact(fast.stride.max(1)).enumerate() {
+            let [x, y, z] = fast.pos.map(|f| le_field(rec, f));
+            let index = self.next + i as u64;
+            out.positions.push(finite_point(&self.path, x, y, z, || {
+                format!("vertex {index}")
+            })?);
+            if let Some(nf) = fast.normal {
+                out.normals
+                    .push(Vector3::from(nf.map(|f| le_field(rec, f) as f32)));
+            }
+            if let Some(cf) = fast.color {
+                out.colors
+                    .push(cf.map(|f| color_byte(f.1, le_field(rec, f))));
+            }
+        }
+        self.next += n as u64;
+        Ok(n)
     }
 }
 
@@ -695,4 +792,78 @@ fn read_indices(
         into.push(v as u32);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A binary little-endian vertex file with a skipped field, f64 coords, f32 normals, u8 colours.
+    fn write_le(path: &Path, n: usize) {
+        let mut b = format!(
+            "ply\nformat binary_little_endian 1.0\nelement vertex {n}\nproperty float intensity\n\
+             property double x\nproperty double y\nproperty double z\nproperty float nx\n\
+             property float ny\nproperty float nz\nproperty uchar red\nproperty uchar green\n\
+             property uchar blue\nend_header\n"
+        )
+        .into_bytes();
+        for i in 0..n {
+            let t = i as f64;
+            b.extend_from_slice(&(t as f32 * 0.5).to_le_bytes());
+            for c in [
+                512_000.0 + t * 0.01,
+                5_400_000.0 - t * 0.02,
+                100.0 + t * 0.003,
+            ] {
+                b.extend_from_slice(&c.to_le_bytes());
+            }
+            for c in [0.0f32, 0.6, 0.8] {
+                b.extend_from_slice(&c.to_le_bytes());
+            }
+            b.extend_from_slice(&[i as u8, 7, 255]);
+        }
+        std::fs::write(path, b).unwrap();
+    }
+
+    fn read(path: &Path, fast: bool, max: usize) -> PointChunk {
+        let mut src = open_ply_points(path).unwrap();
+        assert!(src.fast.is_some());
+        if !fast {
+            src.fast = None;
+        }
+        let mut out = PointChunk::default();
+        while src.read_chunk(max, &mut out).unwrap() > 0 {}
+        out
+    }
+
+    #[test]
+    fn fixed_layout_path_equals_the_general_path() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("le.ply");
+        write_le(&p, 1000);
+        let a = read(&p, true, 333);
+        let b = read(&p, false, 1000);
+        assert_eq!(a.len(), 1000);
+        assert_eq!(a.positions, b.positions);
+        assert_eq!(a.normals, b.normals);
+        assert_eq!(a.colors, b.colors);
+        assert_eq!(a.positions[10], Point3::new(512_000.1, 5_399_999.8, 100.03));
+        assert_eq!(a.colors[300], [44, 7, 255]);
+        assert_eq!(a.normals[0], Vector3::new(0.0, 0.6, 0.8));
+    }
+
+    #[test]
+    fn fixed_layout_path_reports_a_truncated_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("cut.ply");
+        // Larger than the 64 KiB read buffer, so the cut is not already buffered.
+        write_le(&p, 5000);
+        let mut src = open_ply_points(&p).unwrap();
+        // Cut the file after opening: the header check has passed, the block read must fail.
+        let bytes = std::fs::read(&p).unwrap();
+        std::fs::write(&p, &bytes[..bytes.len() - 50]).unwrap();
+        let mut out = PointChunk::default();
+        let e = src.read_chunk(10_000, &mut out).unwrap_err().to_string();
+        assert!(e.contains("cut.ply") && e.contains("truncated"), "{e}");
+    }
 }
