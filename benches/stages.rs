@@ -1,6 +1,7 @@
 //! Benchmarks of the hot stages on a generated 1.5 M-point scan of the thesis building (case 2,
 //! random pose, clutter and ground): voxel grid, cleaning (SOR + normals), registration,
-//! segmentation, matching + measurement, and the whole check from the LAZ file.
+//! segmentation, matching + measurement, the whole check from the LAZ file, and reading the scan
+//! alone from LAS, LAZ and binary PLY (the decode floor the check is measured against).
 //!
 //! `cargo bench --bench stages` (set `PLUMB_BENCH_POINTS` to change the scan size).
 
@@ -29,6 +30,25 @@ fn voxelise(pts: &[nalgebra::Point3<f64>]) -> PointCloud {
         });
     }
     g.finish()
+}
+
+/// Reads every point of a scan file chunk by chunk, as the check does; returns the count.
+fn read_points(path: &std::path::Path) -> u64 {
+    let plumb::read::Scan::Points(mut src) = plumb::read::open_scan(path).expect("open") else {
+        return 0;
+    };
+    let mut chunk = PointChunk::default();
+    let mut n = 0;
+    loop {
+        chunk.clear();
+        let got = src
+            .read_chunk(plumb::check::READ_CHUNK, &mut chunk)
+            .expect("read");
+        if got == 0 {
+            return n;
+        }
+        n += got as u64;
+    }
 }
 
 fn stages(c: &mut Criterion) {
@@ -71,6 +91,17 @@ fn stages(c: &mut Criterion) {
 
     let mut g = c.benchmark_group(format!("thesis_case2_{}pts", scan.positions.len()));
     g.sample_size(10).measurement_time(Duration::from_secs(20));
+    let raw = dir.path().join("raw");
+    std::fs::create_dir_all(&raw).expect("dir");
+    let las = raw.join("scan.las");
+    let laz = raw.join("scan.laz");
+    let ply = raw.join("scan.ply");
+    plumb::write::write_las(&las, &scan.positions, None, false).expect("las");
+    plumb::write::write_las(&laz, &scan.positions, None, true).expect("laz");
+    plumb::write::write_ply_points(&ply, &scan.positions, &Default::default()).expect("ply");
+    for (name, path) in [("read_las", &las), ("read_laz", &laz), ("read_ply", &ply)] {
+        g.bench_function(name, |b| b.iter(|| read_points(path)));
+    }
     g.bench_function("voxel_2cm", |b| b.iter(|| voxelise(&scan.positions)));
     g.bench_function("clean_sor_normals", |b| {
         b.iter(|| clean(voxels.clone(), &CleanOptions::default()))

@@ -30,7 +30,7 @@ impl std::fmt::Debug for LasPoints {
 /// Opens a LAS/LAZ file; uncompressed files too short for their header's point count fail here.
 pub fn open_las_points(path: &Path) -> Result<LasPoints> {
     check_uncompressed_length(path)?;
-    let reader = las::Reader::from_path(path).map_err(|e| las_error(path, e))?;
+    let reader = open_reader(path)?;
     let total = reader.header().number_of_points();
     let buf = las::PointDataBuilder::new()
         .for_header(reader.header())
@@ -42,6 +42,19 @@ pub fn open_las_points(path: &Path) -> Result<LasPoints> {
         total,
         delivered: 0,
     })
+}
+
+/// A reader that decodes LAZ chunks in parallel on the rayon pool (the LAS bytes themselves are
+/// read on the calling thread); a LAZ file the parallel decoder refuses (e.g. no chunk table)
+/// is read sequentially.
+fn open_reader(path: &Path) -> Result<las::Reader> {
+    let open = |par: las::LazParallelism| {
+        let file = File::open(path).map_err(|e| Error::io(path, e))?;
+        let opts = las::ReaderOptions::default().with_laz_parallelism(par);
+        las::Reader::with_options(BufReader::with_capacity(1 << 20, file), opts)
+            .map_err(|e| las_error(path, e))
+    };
+    open(las::LazParallelism::Yes).or_else(|_| open(las::LazParallelism::No))
 }
 
 /// Header bounds of a LAS/LAZ file, `[min, max]` in world coordinates.
