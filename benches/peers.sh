@@ -10,6 +10,7 @@
 #   PEERS_SOR_POINTS  raw points for the SOR and CloudCompare -SS runs     (5000000)
 #   PEERS_ICP_POINTS  raw points per ICP scan before 2 cm voxels           (2000000)
 #   PEERS_DIR         work directory                                   (target/peers)
+#   PEERS_VENV        Python venv with open3d and laspy                 (PEERS_DIR/venv)
 #   PEERS_NO_INSTALL  set to skip apt-get/pip (peers already installed)
 #
 # Installs its peers itself (never needed by cargo test): Debian cloudcompare, xvfb, time;
@@ -24,7 +25,7 @@ SOR_POINTS=${PEERS_SOR_POINTS:-5000000}
 ICP_POINTS=${PEERS_ICP_POINTS:-2000000}
 WORK=${PEERS_DIR:-$ROOT/target/peers}
 DATA=$WORK/data
-VENV=$WORK/venv
+VENV=${PEERS_VENV:-$WORK/venv}
 RESULTS=$WORK/results.tsv
 mkdir -p "$DATA"
 
@@ -67,15 +68,18 @@ run() {
     result=$(grep -h '^RESULT' "$log.out" | tail -1 || true)
     secs=$(echo "$result" | tr ' ' '\n' | awk -F= '$1 == "secs" {print $2}')
     extra=$(echo "$result" | tr ' ' '\n' | grep -E '^(points|voxels|kept|removed|rot_err_deg|trans_err_m|iterations)=' | tr '\n' ' ' || true)
-    if [ -z "$result" ]; then extra=$(grep -h '^stages:' "$log.out" || true); fi
+    if [ -z "$result" ]; then
+        extra=$(grep -h '^stages:' "$log.out" || true)
+        # CloudCompare's own figure: everything after start-up, loading included.
+        secs=$(grep -ohE 'Processed finished in [0-9.]+' "$log.out" | awk '{print $4}' || true)
+    fi
     printf '%s\t%s\t%s\t%s\t%s\n' "$label" "$wall" "$rss" "$secs" "$extra" >>"$RESULTS"
     printf '   %s: %.2f s wall, %d MiB peak %s\n' "$label" "$wall" $((rss / 1024)) "$extra" >&2
 }
 
-# CloudCompare needs a display even with -SILENT; offscreen Qt works, xvfb-run is the fallback.
-cloudcompare() {
-    QT_QPA_PLATFORM=offscreen CloudCompare -SILENT -NO_TIMESTAMP -AUTO_SAVE OFF "$@"
-}
+# CloudCompare needs a display even with -SILENT: offscreen Qt does (an array, so /usr/bin/time
+# can run it).
+CC=(env QT_QPA_PLATFORM=offscreen CloudCompare -SILENT -NO_TIMESTAMP -AUTO_SAVE OFF)
 
 generate() {
     local n=$1
@@ -110,15 +114,15 @@ main() {
     [ -f "$sor" ] || "$PEER" gen-sor "$sor" "$SOR_POINTS" >&2
     run "plumb sor" "$PEER" sor "$sor" 16 2
     run "open3d sor" "$VENV/bin/python" "$ROOT/benches/peers.py" sor "$sor" 16 2
-    run "cloudcompare sor" cloudcompare -O "$sor" -SOR 16 2
+    run "cloudcompare sor" "${CC[@]}" -O "$sor" -SOR 16 2
     run "plumb voxel sor-file" "$PEER" voxel "$sor"
-    run "cloudcompare ss-spatial sor-file" cloudcompare -O "$sor" -SS SPATIAL 0.02
+    run "cloudcompare ss-spatial sor-file" "${CC[@]}" -O "$sor" -SS SPATIAL 0.02
 
     local icp=$DATA/icp_$ICP_POINTS
     [ -f "$icp/icp_truth.txt" ] || "$PEER" gen-icp "$icp" "$ICP_POINTS" >&2
     run "plumb icp" "$PEER" icp "$icp/icp_src.ply" "$icp/icp_tgt.ply" "$icp/icp_truth.txt"
     run "open3d icp" "$VENV/bin/python" "$ROOT/benches/peers.py" icp "$icp/icp_src.ply" "$icp/icp_tgt.ply" "$icp/icp_truth.txt"
-    run "cloudcompare icp" cloudcompare -O "$icp/icp_src.ply" -O "$icp/icp_tgt.ply" -ICP
+    run "cloudcompare icp" "${CC[@]}" -O "$icp/icp_src.ply" -O "$icp/icp_tgt.ply" -ICP
 
     echo
     "$VENV/bin/python" "$ROOT/benches/peers.py" summary "$RESULTS"

@@ -70,19 +70,56 @@ impl Hasher for KeyHasher {
 /// Hash map builder for voxel keys.
 pub type KeyBuild = BuildHasherDefault<KeyHasher>;
 
-/// Running sums of one voxel.
+/// Running sums of one voxel (local coordinates).
 #[derive(Debug, Clone, Copy)]
 struct Acc {
     sum: Vector3<f64>,
     count: u32,
 }
 
+impl Acc {
+    const EMPTY: Acc = Acc {
+        sum: Vector3::new(0.0, 0.0, 0.0),
+        count: 0,
+    };
+}
+
+/// Bits per axis of a packed key: ±2^20 voxels is ±21 km at 2 cm, more than any site.
+const PACK_BITS: u32 = 21;
+const PACK_BIAS: i64 = 1 << (PACK_BITS - 1);
+const PACK_MASK: u64 = (1 << PACK_BITS) - 1;
+
+/// Packs a key into one word when every axis fits, biased so that the packed order is the
+/// lexicographic order of the keys (which [`VoxelGrid::finish`] sorts by).
+#[inline]
+fn pack(k: &VoxelKey) -> Option<u64> {
+    let mut w = 0u64;
+    for &c in k {
+        let b = c.checked_add(PACK_BIAS)?;
+        if !(0..(1 << PACK_BITS)).contains(&b) {
+            return None;
+        }
+        w = (w << PACK_BITS) | b as u64;
+    }
+    Some(w)
+}
+
+#[inline]
+fn unpack(w: u64) -> VoxelKey {
+    let axis = |shift: u32| ((w >> shift) & PACK_MASK) as i64 - PACK_BIAS;
+    [axis(2 * PACK_BITS), axis(PACK_BITS), axis(0)]
+}
+
 /// A voxel grid fed chunk by chunk; memory grows with occupied voxels, not with points.
+///
+/// Keys within ±2^20 voxels of the origin (every real site) live in a map keyed by one packed
+/// word (40 bytes a voxel instead of 56); farther ones, in a map keyed by the full triple.
 #[derive(Debug, Clone)]
 pub struct VoxelGrid {
     cell: f64,
     frame: Option<LocalFrame>,
-    cells: HashMap<VoxelKey, Acc, KeyBuild>,
+    near: HashMap<u64, Acc, KeyBuild>,
+    far: HashMap<VoxelKey, Acc, KeyBuild>,
     points_in: u64,
     non_finite: u64,
 }
@@ -98,7 +135,8 @@ impl VoxelGrid {
         VoxelGrid {
             cell,
             frame: None,
-            cells: HashMap::default(),
+            near: HashMap::default(),
+            far: HashMap::default(),
             points_in: 0,
             non_finite: 0,
         }
@@ -112,6 +150,7 @@ impl VoxelGrid {
     }
 
     /// Adds one world-coordinate point.
+    #[inline]
     pub fn add_point(&mut self, p: &Point3<f64>) {
         self.points_in += 1;
         if !p.coords.iter().all(|c| c.is_finite()) {
@@ -121,10 +160,10 @@ impl VoxelGrid {
         let frame = *self.frame.get_or_insert(LocalFrame { origin: p.coords });
         let l = frame.to_local(p).coords;
         let key = self.key(&l);
-        let acc = self.cells.entry(key).or_insert(Acc {
-            sum: Vector3::zeros(),
-            count: 0,
-        });
+        let acc = match pack(&key) {
+            Some(w) => self.near.entry(w).or_insert(Acc::EMPTY),
+            None => self.far.entry(key).or_insert(Acc::EMPTY),
+        };
         acc.sum += l;
         acc.count += 1;
     }
@@ -150,19 +189,29 @@ impl VoxelGrid {
 
     /// Occupied voxels so far.
     pub fn voxels(&self) -> usize {
-        self.cells.len()
+        self.near.len() + self.far.len()
     }
 
     /// Per-voxel centroids in the local frame, sorted by voxel key (independent of hash order,
     /// chunking and thread count).
     pub fn finish(self) -> PointCloud {
         let frame = self.frame.unwrap_or_default();
-        let mut cells: Vec<(VoxelKey, Acc)> = self.cells.into_iter().collect();
-        cells.sort_unstable_by_key(|c| c.0);
-        let positions = cells
-            .iter()
-            .map(|(_, a)| Point3::from(a.sum / a.count as f64))
-            .collect();
+        let centroid = |a: &Acc| Point3::from(a.sum / a.count as f64);
+        let mut near: Vec<(u64, Point3<f64>)> =
+            self.near.iter().map(|(k, a)| (*k, centroid(a))).collect();
+        drop(self.near);
+        near.sort_unstable_by_key(|c| c.0);
+        let mut all: Vec<(VoxelKey, Point3<f64>)> = Vec::new();
+        if !self.far.is_empty() {
+            all = self.far.iter().map(|(k, a)| (*k, centroid(a))).collect();
+            all.extend(near.iter().map(|(w, p)| (unpack(*w), *p)));
+            all.sort_unstable_by_key(|c| c.0);
+        }
+        let positions = if all.is_empty() {
+            near.into_iter().map(|c| c.1).collect()
+        } else {
+            all.into_iter().map(|c| c.1).collect()
+        };
         PointCloud {
             frame,
             positions,
@@ -239,11 +288,46 @@ mod tests {
         ] {
             g.add_point(&Point3::new(o[0] + dx, o[1] + dy, o[2]));
         }
-        let keys: Vec<VoxelKey> = g.cells.keys().copied().collect();
+        assert!(g.far.is_empty(), "a 10 km site packs into one word");
+        let keys: Vec<VoxelKey> = g.near.keys().map(|w| unpack(*w)).collect();
         let far = keys.iter().map(|k| k[0].max(k[1])).max().unwrap();
         // 10 000 m / 3 cm = 333 333.33: the far corner is in voxel 333 333 along each axis.
         assert_eq!(far, 333_333);
         assert_eq!(g.voxels(), 4);
+    }
+
+    #[test]
+    fn packing_keeps_the_key_order_and_round_trips() {
+        let keys: Vec<VoxelKey> = vec![
+            [-PACK_BIAS, 5, -3],
+            [-1, PACK_BIAS - 1, 0],
+            [0, -PACK_BIAS, 7],
+            [0, 0, -1],
+            [0, 0, 0],
+            [3, -2, PACK_BIAS - 1],
+        ];
+        let packed: Vec<u64> = keys.iter().map(|k| pack(k).unwrap()).collect();
+        assert!(
+            packed.windows(2).all(|w| w[0] < w[1]),
+            "packed order follows key order"
+        );
+        for (k, w) in keys.iter().zip(&packed) {
+            assert_eq!(unpack(*w), *k);
+        }
+        assert_eq!(pack(&[PACK_BIAS, 0, 0]), None);
+        assert_eq!(pack(&[0, i64::MIN, 0]), None);
+    }
+
+    #[test]
+    fn near_and_far_voxels_come_out_in_key_order() {
+        let mut g = VoxelGrid::new(1.0);
+        // Origin at 0; one voxel beyond the packed range on each side, two near ones.
+        for x in [0.5, 3.0e6, -2.5, -3.0e6, 1.5] {
+            g.add_point(&Point3::new(x, 0.5, 0.5));
+        }
+        assert_eq!((g.near.len(), g.far.len()), (3, 2));
+        let xs: Vec<f64> = g.finish().positions.iter().map(|p| p.x).collect();
+        assert_eq!(xs, vec![-3.0e6 - 0.5, -3.0, 0.0, 1.0, 3.0e6 - 0.5]);
     }
 
     #[test]
