@@ -67,7 +67,7 @@ run() {
     rss=$(awk -F': ' '/Maximum resident set size/ {print $2}' "$log.err")
     result=$(grep -h '^RESULT' "$log.out" | tail -1 || true)
     secs=$(echo "$result" | tr ' ' '\n' | awk -F= '$1 == "secs" {print $2}')
-    extra=$(echo "$result" | tr ' ' '\n' | grep -E '^(points|voxels|kept|removed|rot_err_deg|trans_err_m|iterations)=' | tr '\n' ' ' || true)
+    extra=$(echo "$result" | tr ' ' '\n' | grep -E '^(points|voxels|kept|removed|rot_err_deg|trans_err_m|iterations|normals_tree_secs)=' | tr '\n' ' ' || true)
     if [ -z "$result" ]; then
         extra=$(grep -h '^stages:' "$log.out" || true)
         # CloudCompare's own figure: everything after start-up, loading included.

@@ -216,6 +216,7 @@ fn run_icp(src_path: &Path, tgt_path: &Path, truth: Option<PathBuf>) -> Res<()> 
         points: tgt,
     };
     let tree = Knn::new(&target.points);
+    let prep = t.elapsed().as_secs_f64();
     let r = icp(
         &src,
         &src_normals,
@@ -234,7 +235,7 @@ fn run_icp(src_path: &Path, tgt_path: &Path, truth: Option<PathBuf>) -> Res<()> 
         format!(" rot_err_deg={rot:.5} trans_err_m={tr:.5}")
     });
     println!(
-        "RESULT stage=icp points={} iterations={} secs={secs:.3}{err} transform={}",
+        "RESULT stage=icp points={} iterations={} secs={secs:.3} normals_tree_secs={prep:.3}{err} transform={}",
         src.len(),
         r.iterations,
         flat.join(",")
