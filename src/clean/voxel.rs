@@ -110,15 +110,37 @@ fn unpack(w: u64) -> VoxelKey {
     [axis(2 * PACK_BITS), axis(PACK_BITS), axis(0)]
 }
 
+/// The voxel of a local point; `as` saturates, so even absurd coordinates give a valid key.
+#[inline]
+fn key_of(l: &Vector3<f64>, cell: f64) -> VoxelKey {
+    [
+        (l.x / cell).floor() as i64,
+        (l.y / cell).floor() as i64,
+        (l.z / cell).floor() as i64,
+    ]
+}
+
+/// Which shard a packed key belongs to: high bits of a multiplicative hash (the maps themselves
+/// index buckets by the low bits of [`KeyHasher`], so the two do not correlate).
+#[inline]
+fn shard_of(w: u64, shards: usize) -> usize {
+    ((w.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 32) as usize) % shards.max(1)
+}
+
+/// Chunks smaller than this are added on the calling thread.
+const PARALLEL_MIN: usize = 4096;
+
 /// A voxel grid fed chunk by chunk; memory grows with occupied voxels, not with points.
 ///
-/// Keys within ±2^20 voxels of the origin (every real site) live in a map keyed by one packed
-/// word (40 bytes a voxel instead of 56); farther ones, in a map keyed by the full triple.
+/// Keys within ±2^20 voxels of the origin (every real site) live in maps keyed by one packed
+/// word (40 bytes a voxel instead of 56), sharded by key so that the rayon threads update them
+/// in parallel, each shard seeing its points in chunk order (so sums, and results, do not depend
+/// on the thread count); farther keys live in one map keyed by the full triple.
 #[derive(Debug, Clone)]
 pub struct VoxelGrid {
     cell: f64,
     frame: Option<LocalFrame>,
-    near: HashMap<u64, Acc, KeyBuild>,
+    near: Vec<HashMap<u64, Acc, KeyBuild>>,
     far: HashMap<VoxelKey, Acc, KeyBuild>,
     points_in: u64,
     non_finite: u64,
@@ -135,7 +157,9 @@ impl VoxelGrid {
         VoxelGrid {
             cell,
             frame: None,
-            near: HashMap::default(),
+            near: (0..rayon::current_num_threads().clamp(1, 16))
+                .map(|_| HashMap::default())
+                .collect(),
             far: HashMap::default(),
             points_in: 0,
             non_finite: 0,
@@ -144,9 +168,58 @@ impl VoxelGrid {
 
     /// Adds a chunk of world-coordinate points; the first finite point fixes the local origin.
     pub fn add_chunk(&mut self, chunk: &PointChunk) {
-        for p in &chunk.positions {
+        let first = chunk
+            .positions
+            .iter()
+            .position(|p| p.coords.iter().all(|c| c.is_finite()));
+        let parallel = self.near.len() > 1 && chunk.len() >= PARALLEL_MIN;
+        let (Some(first), true) = (first, parallel) else {
+            for p in &chunk.positions {
+                self.add_point(p);
+            }
+            return;
+        };
+        // Points before the first finite one are all non-finite; this one fixes the origin.
+        for p in &chunk.positions[..=first] {
             self.add_point(p);
         }
+        let rest = &chunk.positions[first + 1..];
+        self.add_parallel(rest);
+    }
+
+    /// Adds points with the frame fixed: each shard's thread walks all of them and keeps its own;
+    /// the first shard's thread also takes the far keys and counts the non-finite points.
+    fn add_parallel(&mut self, pts: &[Point3<f64>]) {
+        use rayon::prelude::*;
+        let frame = self.frame.unwrap_or_default();
+        let (cell, shards) = (self.cell, self.near.len());
+        let far = std::sync::Mutex::new((&mut self.far, 0u64));
+        self.near.par_iter_mut().enumerate().for_each(|(s, map)| {
+            let mut far = if s == 0 { far.lock().ok() } else { None };
+            for p in pts {
+                if !p.coords.iter().all(|c| c.is_finite()) {
+                    if let Some(f) = far.as_mut() {
+                        f.1 += 1;
+                    }
+                    continue;
+                }
+                let l = frame.to_local(p).coords;
+                let key = key_of(&l, cell);
+                let acc = match pack(&key) {
+                    Some(w) if shard_of(w, shards) == s => map.entry(w).or_insert(Acc::EMPTY),
+                    Some(_) => continue,
+                    None => match far.as_mut() {
+                        Some(f) => f.0.entry(key).or_insert(Acc::EMPTY),
+                        None => continue,
+                    },
+                };
+                acc.sum += l;
+                acc.count += 1;
+            }
+        });
+        let non_finite = far.into_inner().map_or(0, |f| f.1);
+        self.points_in += pts.len() as u64;
+        self.non_finite += non_finite;
     }
 
     /// Adds one world-coordinate point.
@@ -159,22 +232,16 @@ impl VoxelGrid {
         }
         let frame = *self.frame.get_or_insert(LocalFrame { origin: p.coords });
         let l = frame.to_local(p).coords;
-        let key = self.key(&l);
-        let acc = match pack(&key) {
-            Some(w) => self.near.entry(w).or_insert(Acc::EMPTY),
+        let key = key_of(&l, self.cell);
+        let shards = self.near.len();
+        let packed = pack(&key).map(|w| (w, shard_of(w, shards)));
+        // `new` makes at least one shard, so the far map only ever takes unpackable keys.
+        let acc = match packed.and_then(|(w, s)| Some((w, self.near.get_mut(s)?))) {
+            Some((w, map)) => map.entry(w).or_insert(Acc::EMPTY),
             None => self.far.entry(key).or_insert(Acc::EMPTY),
         };
         acc.sum += l;
         acc.count += 1;
-    }
-
-    fn key(&self, l: &Vector3<f64>) -> VoxelKey {
-        // `as` saturates, so even absurd coordinates give a valid (clamped) key.
-        [
-            (l.x / self.cell).floor() as i64,
-            (l.y / self.cell).floor() as i64,
-            (l.z / self.cell).floor() as i64,
-        ]
     }
 
     /// Points offered so far (finite or not).
@@ -189,7 +256,7 @@ impl VoxelGrid {
 
     /// Occupied voxels so far.
     pub fn voxels(&self) -> usize {
-        self.near.len() + self.far.len()
+        self.near.iter().map(HashMap::len).sum::<usize>() + self.far.len()
     }
 
     /// Per-voxel centroids in the local frame, sorted by voxel key (independent of hash order,
@@ -197,9 +264,10 @@ impl VoxelGrid {
     pub fn finish(self) -> PointCloud {
         let frame = self.frame.unwrap_or_default();
         let centroid = |a: &Acc| Point3::from(a.sum / a.count as f64);
-        let mut near: Vec<(u64, Point3<f64>)> =
-            self.near.iter().map(|(k, a)| (*k, centroid(a))).collect();
-        drop(self.near);
+        let mut near: Vec<(u64, Point3<f64>)> = Vec::with_capacity(self.voxels());
+        for shard in self.near {
+            near.extend(shard.iter().map(|(k, a)| (*k, centroid(a))));
+        }
         near.sort_unstable_by_key(|c| c.0);
         let mut all: Vec<(VoxelKey, Point3<f64>)> = Vec::new();
         if !self.far.is_empty() {
@@ -289,7 +357,12 @@ mod tests {
             g.add_point(&Point3::new(o[0] + dx, o[1] + dy, o[2]));
         }
         assert!(g.far.is_empty(), "a 10 km site packs into one word");
-        let keys: Vec<VoxelKey> = g.near.keys().map(|w| unpack(*w)).collect();
+        let keys: Vec<VoxelKey> = g
+            .near
+            .iter()
+            .flat_map(|m| m.keys())
+            .map(|w| unpack(*w))
+            .collect();
         let far = keys.iter().map(|k| k[0].max(k[1])).max().unwrap();
         // 10 000 m / 3 cm = 333 333.33: the far corner is in voxel 333 333 along each axis.
         assert_eq!(far, 333_333);
@@ -325,7 +398,7 @@ mod tests {
         for x in [0.5, 3.0e6, -2.5, -3.0e6, 1.5] {
             g.add_point(&Point3::new(x, 0.5, 0.5));
         }
-        assert_eq!((g.near.len(), g.far.len()), (3, 2));
+        assert_eq!((g.voxels() - g.far.len(), g.far.len()), (3, 2));
         let xs: Vec<f64> = g.finish().positions.iter().map(|p| p.x).collect();
         assert_eq!(xs, vec![-3.0e6 - 0.5, -3.0, 0.0, 1.0, 3.0e6 - 0.5]);
     }
@@ -341,6 +414,41 @@ mod tests {
         low.dedup();
         // 64 neighbours into 1024 buckets: a poor hash would pile them into a few.
         assert!(low.len() >= 55, "{}", low.len());
+    }
+
+    #[test]
+    fn sharded_parallel_adds_equal_one_shard_sequential_adds() {
+        let pts: Vec<[f64; 3]> = (0..50_000)
+            .map(|i| {
+                let t = i as f64;
+                let bad = if i % 997 == 5 { f64::NAN } else { 0.0 };
+                let far = if i % 1501 == 7 { 1.0e5 } else { 0.0 };
+                [
+                    (t * 0.37).sin() * 30.0 + bad,
+                    (t * 0.11).cos() * 20.0,
+                    (t * 0.07).sin() + far,
+                ]
+            })
+            .collect();
+        let mut one = VoxelGrid::new(0.05);
+        one.near.truncate(1);
+        let mut many = VoxelGrid::new(0.05);
+        many.near = (0..5).map(|_| HashMap::default()).collect();
+        for c in pts.chunks(10_000) {
+            one.add_chunk(&chunk(c));
+            many.add_chunk(&chunk(c));
+        }
+        assert_eq!(many.points_in(), 50_000);
+        assert_eq!(one.non_finite(), many.non_finite());
+        assert!(many.non_finite() > 40);
+        assert!(!many.far.is_empty(), "far keys are exercised");
+        assert!(
+            many.near.iter().all(|m| !m.is_empty()),
+            "every shard is used"
+        );
+        let (a, b) = (one.finish(), many.finish());
+        assert!(a.len() > 1000);
+        assert_eq!(a.positions, b.positions);
     }
 
     #[test]
