@@ -560,6 +560,9 @@ fn judge_surface(
     r.coverage = Some(report::r6(meas.coverage));
     // Measured from where the element was located; reported from where it was designed.
     r.offset_m = Some(report::r6(meas.offset + s.frame.normal.dot(&found.shift)));
+    if found.shift != crate::geom::Vector3::zeros() {
+        r.element_shift_m = Some([0, 1, 2].map(|k| report::r6(found.shift[k])));
+    }
     r.built_dims_m = Some(meas.built.map(|b| b.map(report::r6)));
     r.delta_m = Some([0, 1].map(|k| meas.built[k].map(|b| report::r6(b - design_dims[k]))));
     r.delta_pct = Some([0, 1].map(|k| {

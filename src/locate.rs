@@ -21,7 +21,7 @@ use std::collections::HashMap;
 pub struct LocateOptions {
     /// Largest horizontal translation searched, m (beyond the 0.5 m the thesis requires).
     pub max_horizontal: f64,
-    /// Largest vertical translation searched, m.
+    /// Largest vertical translation searched, m (0: plan only).
     pub max_vertical: f64,
     /// Translations shorter than this are left to matching, whose windows cover them, m.
     pub min_shift: f64,
@@ -33,7 +33,10 @@ impl Default for LocateOptions {
     fn default() -> Self {
         LocateOptions {
             max_horizontal: 0.8,
-            max_vertical: 0.16,
+            // Vertical moves are left to measurement: an element raised with a taller storey
+            // (columns 15 cm higher, beams on them) is better measured against the design's
+            // levels, where its grown sides show.
+            max_vertical: 0.0,
             min_shift: 0.12,
             samples: 400,
         }
@@ -144,7 +147,7 @@ fn refine(
     samples: &[(Point3<f64>, [i8; 3])],
     mut t: Vector3<f64>,
     step: f64,
-    reach: f64,
+    reach: [f64; 3],
 ) -> (Vector3<f64>, usize) {
     let start = t;
     let mut best = score(occ, samples, &t);
@@ -155,7 +158,7 @@ fn refine(
                 for sgn in [-1.0, 1.0] {
                     let mut c = t;
                     c[k] += sgn * h;
-                    if (c - start).amax() > reach {
+                    if (c[k] - start[k]).abs() > reach[k] {
                         continue;
                     }
                     let sc = score(occ, samples, &c);
@@ -197,6 +200,7 @@ pub fn locate_elements(
             v.push(s);
         }
     }
+    let reach = |r: f64| [r, r, r.min(opts.max_vertical)];
     per.par_iter()
         .map(|ss| {
             let samples = element_samples(ss, opts.samples);
@@ -204,7 +208,7 @@ pub fn locate_elements(
                 return zero;
             }
             let total = samples.len() as f64;
-            let (t0, s0) = refine(&fine, &samples, Vector3::zeros(), 0.02, 0.04);
+            let (t0, s0) = refine(&fine, &samples, Vector3::zeros(), 0.02, reach(0.04));
             let mut out = ElementShift {
                 shift: Vector3::zeros(),
                 support_at_design: s0 as f64 / total,
@@ -219,7 +223,7 @@ pub fn locate_elements(
             let thin: Vec<_> = samples.iter().step_by(stride).copied().collect();
             let refined: Vec<(Vector3<f64>, usize)> = coarse_candidates(&coarse, &thin, opts)
                 .into_iter()
-                .map(|c| refine(&fine, &samples, c, 0.02, 0.12))
+                .map(|c| refine(&fine, &samples, c, 0.02, reach(0.12)))
                 .collect();
             // Near-ties go to the shortest move: a beam that grew at one end fits shifted
             // along its length almost as well as in place.
@@ -229,9 +233,18 @@ pub fn locate_elements(
                 .filter(|r| r.1 as f64 >= 0.95 * top as f64)
                 .min_by(|a, b| a.0.norm().total_cmp(&b.0.norm()))
                 .copied();
-            if let Some((mut t, s)) = best {
-                // Directions the element's faces do not pin (a column's height, a wall's
-                // length) stay at the design's.
+            if let Some((mut t, _)) = best {
+                // Directions the element's faces do not pin stay at the design's: a beam has
+                // no visible faces across its length (its ends sit on columns), so whatever
+                // slide along it scores best is the neighbours' doing, not the beam's.
+                for k in 0..3 {
+                    let pin = samples.iter().map(|(_, n)| axis_share(n, k)).sum::<f64>() / total;
+                    if pin < 0.05 {
+                        t[k] = t0[k];
+                    }
+                }
+                let s = score(&fine, &samples, &t);
+                // Of the rest, components the score does not need (a column's height).
                 for k in 0..3 {
                     let mut c = t;
                     c[k] = t0[k];
@@ -239,6 +252,7 @@ pub fn locate_elements(
                         t = c;
                     }
                 }
+                let s = score(&fine, &samples, &t);
                 // A clear preference only: a third more of the element seen, and a fair share
                 // of it; a tie (a wall that grew at one end) keeps the design position.
                 let clear = s as f64 >= 1.33 * s0 as f64 + 8.0
@@ -253,6 +267,15 @@ pub fn locate_elements(
             out
         })
         .collect()
+}
+
+/// Squared share of a quantised normal along axis `k` (1 for a face facing along it).
+fn axis_share(n: &[i8; 3], k: usize) -> f64 {
+    let l2: i32 = n.iter().map(|&x| x as i32 * x as i32).sum();
+    if l2 == 0 {
+        return 0.0;
+    }
+    (n[k] as f64).powi(2) / l2 as f64
 }
 
 /// The best few translations on the coarse grid (distinct by at least two steps).

@@ -148,6 +148,10 @@ pub struct SurfaceReport {
     /// Extension: how each end was found, `[[u_min, u_max], [v_min, v_max]]`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ends: Option<[[crate::measure::EndSource; 2]; 2]>,
+    /// Extension: the element was found built this far from its design position (design
+    /// frame, metres) and was measured there; absent when it stands where designed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub element_shift_m: Option<[f64; 3]>,
     /// Extension: what each side measures (plan, elevation, clear_plan, clear_elevation,
     /// opening), which decides the limits of packs with tables.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -344,6 +348,7 @@ pub fn design_surface_report(design: &Design, s: &Surface) -> SurfaceReport {
         foul: None,
         uncertainty_m: None,
         ends: None,
+        element_shift_m: None,
         side_kinds: None,
         limits_m: None,
         flatness: None,
