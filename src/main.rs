@@ -97,6 +97,28 @@ enum Cmd {
     },
 }
 
+/// Writes to stdout; a closed pipe (`plumb surfaces --json | head`) ends the program quietly
+/// instead of panicking the way `print!` does.
+fn emit(args: std::fmt::Arguments) {
+    use std::io::Write;
+    let mut o = std::io::stdout().lock();
+    if let Err(e) = o.write_fmt(args).and_then(|_| o.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("plumb: error: writing to stdout: {e}");
+        std::process::exit(2);
+    }
+}
+
+macro_rules! out {
+    ($($t:tt)*) => { emit(format_args!($($t)*)) };
+}
+
+macro_rules! outln {
+    ($($t:tt)*) => { emit(format_args!("{}\n", format_args!($($t)*))) };
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli.cmd) {
@@ -142,7 +164,7 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             json,
         } => {
             let text = plumb::commands::surfaces_listing(&design, zones.as_deref(), json)?;
-            print!("{text}");
+            out!("{text}");
             Ok(0)
         }
         Cmd::Repair {
@@ -152,16 +174,16 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             min_area,
         } => {
             let summary = plumb::commands::repair_file(&input, &output, weld_tol, min_area)?;
-            println!("{summary}");
+            outln!("{summary}");
             Ok(0)
         }
         Cmd::Rules { name } => {
             match name {
-                Some(n) => print!("{}", resolve_rules(&n)?.to_toml()),
+                Some(n) => out!("{}", resolve_rules(&n)?.to_toml()),
                 None => {
                     for n in Rules::preset_names() {
                         let r = resolve_rules(n)?;
-                        println!("{n:<12} {}", r.source.unwrap_or_default());
+                        outln!("{n:<12} {}", r.source.unwrap_or_default());
                     }
                 }
             }
@@ -176,7 +198,7 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             let demo = plumb::commands::run_demo(&out, case, bars.as_progress())?;
             drop(bars);
             print_summary(&demo.outcome, &out.join("report"));
-            println!("{}", demo.truth_line);
+            outln!("{}", demo.truth_line);
             Ok(0)
         }
     }
@@ -201,13 +223,13 @@ fn resolve_rules(name: &str) -> anyhow::Result<Rules> {
 fn print_summary(o: &check::CheckOutcome, out: &std::path::Path) {
     let r = &o.report;
     let s = &r.summary;
-    println!(
+    outln!(
         "registration: rmse {:.1} mm, fitness {:.2}, {} iterations",
         r.registration.rmse_m * 1000.0,
         r.registration.fitness,
         r.registration.iterations
     );
-    println!(
+    outln!(
         "surfaces: {} in design, {} matched, {} out of limits ({} exterior, {} interior), {} undecidable, {} not found, {} insufficient coverage",
         s.surfaces, s.matched, s.out_of_limits, s.exterior_out_of_limits, s.interior_out_of_limits, s.undecidable, s.not_found, s.insufficient_coverage
     );
@@ -216,8 +238,8 @@ fn print_summary(o: &check::CheckOutcome, out: &std::path::Path) {
         .iter()
         .map(|(n, t)| format!("{n} {t:.2}s"))
         .collect();
-    println!("stages: {}", times.join(", "));
-    println!(
+    outln!("stages: {}", times.join(", "));
+    outln!(
         "verdict: {}",
         if s.compliant {
             "COMPLIANT"
@@ -225,8 +247,8 @@ fn print_summary(o: &check::CheckOutcome, out: &std::path::Path) {
             "OUT OF LIMITS"
         }
     );
-    println!("report: {}", out.join("report.json").display());
-    println!(
+    outln!("report: {}", out.join("report.json").display());
+    outln!(
         "open {} in a browser; heat map: deviations.ply, design_foul.ply; BCF: issues.bcfzip",
         out.join("report.html").display()
     );

@@ -401,7 +401,7 @@ fn envelope(h: &mut String, r: &Report) {
     if ext.is_empty() {
         return;
     }
-    h.push_str("<section><h2>Envelope</h2><p class=\"muted\">The largest exterior face facing each way: its horizontal side is the building's length or width there, its vertical side the height.</p><div class=\"scroll\"><table><thead><tr><th class=\"l\">face</th><th class=\"l\">surface</th><th>design m</th><th>built m</th><th>delta m</th><th class=\"l\">status</th></tr></thead><tbody>");
+    h.push_str("<section><h2>Envelope</h2><p class=\"muted\">The largest exterior face facing each way: its horizontal side is the building's length or width there, its vertical side the height.</p><div class=\"scroll\"><table><thead><tr><th class=\"l\">face</th><th class=\"l\">surface</th><th>design m</th><th>built m</th><th>delta m</th><th class=\"l\">surface status</th></tr></thead><tbody>");
     for (label, dir) in [
         ("south", [0.0, -1.0]),
         ("north", [0.0, 1.0]),
