@@ -208,7 +208,10 @@ pub fn locate_elements(
                 return zero;
             }
             let total = samples.len() as f64;
-            let (t0, s0) = refine(&fine, &samples, Vector3::zeros(), 0.02, reach(0.04));
+            // The best fit within the reach of matching: a face 6 cm off scores nothing at
+            // the design position and nothing 2 cm nearer, so search that box on a grid first.
+            let near = grid_best(&fine, &samples, opts.min_shift, 0.02);
+            let (t0, s0) = refine(&fine, &samples, near, 0.02, reach(opts.min_shift));
             let mut out = ElementShift {
                 shift: Vector3::zeros(),
                 support_at_design: s0 as f64 / total,
@@ -253,9 +256,13 @@ pub fn locate_elements(
                     }
                 }
                 let s = score(&fine, &samples, &t);
-                // A clear preference only: a third more of the element seen, and a fair share
+                // A clear preference only: twice as much of the element seen, and a fair share
                 // of it; a tie (a wall that grew at one end) keeps the design position.
-                let clear = s as f64 >= 1.33 * s0 as f64 + 8.0
+                // Only elements essentially absent where designed move: one seen there in part
+                // (raised with a taller storey, occluded) is measured in place, where its
+                // grown sides show, and a partial fit elsewhere proves nothing.
+                let clear = (s0 as f64) < 0.25 * total
+                    && s as f64 >= 2.0 * s0 as f64 + 8.0
                     && s as f64 >= 0.95 * top as f64
                     && s as f64 >= 0.15 * total
                     && (s0 as f64) < 0.95 * top as f64;
@@ -267,6 +274,27 @@ pub fn locate_elements(
             out
         })
         .collect()
+}
+
+/// The best translation on a plan grid of `step` within `reach` (the shortest among ties).
+fn grid_best(
+    occ: &Occupancy,
+    samples: &[(Point3<f64>, [i8; 3])],
+    reach: f64,
+    step: f64,
+) -> Vector3<f64> {
+    let n = (reach / step).round() as i64;
+    let mut best = (score(occ, samples, &Vector3::zeros()), Vector3::zeros());
+    for i in -n..=n {
+        for j in -n..=n {
+            let t = Vector3::new(i as f64 * step, j as f64 * step, 0.0);
+            let sc = score(occ, samples, &t);
+            if sc > best.0 || (sc == best.0 && t.norm() < best.1.norm()) {
+                best = (sc, t);
+            }
+        }
+    }
+    best.1
 }
 
 /// Squared share of a quantised normal along axis `k` (1 for a face facing along it).
