@@ -686,7 +686,7 @@ fn surface_table(h: &mut String, r: &Report) {
     h.push_str("</tbody></table></div></section>\n");
 }
 
-/// Histogram bins of the signed distances: 2 mm bins over ±[`RAMP_M`], plus the counts below
+/// Histogram bins of the signed distances: 2 mm bins over ±[`RAMP_M`](super::deviations::RAMP_M), plus the counts below
 /// and above. Returns (bins, below, above).
 pub fn histogram_bins(d: &[f32]) -> (Vec<usize>, usize, usize) {
     let range = super::deviations::RAMP_M;
