@@ -731,22 +731,7 @@ impl<'a> Geo<'a> {
                     .collect()
             })
             .unwrap_or_default();
-        let lookup = |l: &[Value]| -> G<Vec<Point3<f64>>> {
-            l.iter()
-                .map(|i| {
-                    let k = i.as_f64().unwrap_or(0.0) as usize;
-                    let k = if pn.is_empty() {
-                        Some(k)
-                    } else {
-                        k.checked_sub(1).and_then(|j| pn.get(j)).copied()
-                    };
-                    k.and_then(|k| k.checked_sub(1))
-                        .and_then(|k| pts.get(k))
-                        .copied()
-                        .ok_or_else(|| format!("#{}: coordinate index out of range", e.id))
-                })
-                .collect()
-        };
+        let lookup = |l: &[Value]| indexed_points(l, &pts, &pn, e.id);
         let mut out = Vec::new();
         for fv in self.list(e, 2)? {
             let f = self.ent(fv)?;
@@ -780,29 +765,36 @@ impl<'a> Geo<'a> {
             .unwrap_or_default();
         let mut out = Vec::new();
         for t in self.list(e, idx)? {
-            let tri: Vec<Point3<f64>> = t
-                .as_list()
-                .unwrap_or(&[])
-                .iter()
-                .map(|i| {
-                    let k = i.as_f64().unwrap_or(0.0) as usize;
-                    let k = if pn.is_empty() {
-                        Some(k)
-                    } else {
-                        k.checked_sub(1).and_then(|j| pn.get(j)).copied()
-                    };
-                    k.and_then(|k| k.checked_sub(1))
-                        .and_then(|k| pts.get(k))
-                        .copied()
-                        .ok_or_else(|| format!("#{}: coordinate index out of range", e.id))
-                })
-                .collect::<G<_>>()?;
+            let tri = indexed_points(t.as_list().unwrap_or(&[]), &pts, &pn, e.id)?;
             if tri.len() == 3 {
                 out.push(tri);
             }
         }
         Ok(out)
     }
+}
+
+/// Points of a face set by their 1-based indices, through the optional 1-based `PnIndex`.
+fn indexed_points(
+    idx: &[Value],
+    pts: &[Point3<f64>],
+    pn: &[usize],
+    id: impl std::fmt::Display,
+) -> G<Vec<Point3<f64>>> {
+    idx.iter()
+        .map(|i| {
+            let k = i.as_f64().unwrap_or(0.0) as usize;
+            let k = if pn.is_empty() {
+                Some(k)
+            } else {
+                k.checked_sub(1).and_then(|j| pn.get(j)).copied()
+            };
+            k.and_then(|k| k.checked_sub(1))
+                .and_then(|k| pts.get(k))
+                .copied()
+                .ok_or_else(|| format!("#{id}: coordinate index out of range"))
+        })
+        .collect()
 }
 
 fn append_points(out: &mut Vec<Point3<f64>>, p: Vec<Point3<f64>>) {
