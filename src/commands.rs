@@ -199,16 +199,24 @@ pub fn run_demo(out: &Path, case: u8, progress: &dyn Progress) -> Result<Demo> {
     check::write_outputs(&out.join("report"), &outcome)?;
     let t = &files.truth;
     let s = &outcome.report.summary;
-    let agree = t.compliant == s.compliant
-        && t.exterior_out_of_limits == s.exterior_out_of_limits
+    let same_counts = t.exterior_out_of_limits == s.exterior_out_of_limits
         && t.interior_out_of_limits == s.interior_out_of_limits;
+    // The verdict is what must agree; plumb may prove fewer surfaces out of limits than the
+    // truth holds and leave the rest undecidable (5 cm strips whose 2 % limit is 1 mm).
+    let judgement = match (t.compliant == s.compliant, same_counts) {
+        (true, true) => "plumb agrees".to_string(),
+        (true, false) => format!(
+            "plumb's verdict agrees (plumb proved {} surfaces out of limits; see undecidable)",
+            s.out_of_limits
+        ),
+        (false, _) => "plumb's verdict DISAGREES".to_string(),
+    };
     let truth_line = format!(
-        "truth (generator): {} out of limits ({} exterior, {} interior), compliant {} -> plumb {}",
+        "truth (generator): {} out of limits ({} exterior, {} interior), compliant {} -> {judgement}",
         t.exterior_out_of_limits + t.interior_out_of_limits,
         t.exterior_out_of_limits,
         t.interior_out_of_limits,
         t.compliant,
-        if agree { "agrees" } else { "DISAGREES" }
     );
     Ok(Demo {
         outcome,
