@@ -721,16 +721,7 @@ impl<'a> Geo<'a> {
 
     fn polygonal_face_set(&self, e: &Entity) -> G<Faces> {
         let pts = self.point_list(e.arg(0))?;
-        let pn: Vec<usize> = e
-            .arg(3)
-            .as_list()
-            .map(|l| {
-                l.iter()
-                    .filter_map(|x| x.as_f64())
-                    .map(|x| x as usize)
-                    .collect()
-            })
-            .unwrap_or_default();
+        let pn = index_list(e.arg(3));
         let lookup = |l: &[Value]| indexed_points(l, &pts, &pn, e.id);
         let mut out = Vec::new();
         for fv in self.list(e, 2)? {
@@ -753,16 +744,7 @@ impl<'a> Geo<'a> {
         let pts = self.point_list(e.arg(0))?;
         // (Coordinates, Normals, Closed, CoordIndex, PnIndex) in IFC4 and IFC4X3 alike.
         let idx = 3;
-        let pn: Vec<usize> = e
-            .arg(4)
-            .as_list()
-            .map(|l| {
-                l.iter()
-                    .filter_map(|x| x.as_f64())
-                    .map(|x| x as usize)
-                    .collect()
-            })
-            .unwrap_or_default();
+        let pn = index_list(e.arg(4));
         let mut out = Vec::new();
         for t in self.list(e, idx)? {
             let tri = indexed_points(t.as_list().unwrap_or(&[]), &pts, &pn, e.id)?;
@@ -772,6 +754,18 @@ impl<'a> Geo<'a> {
         }
         Ok(out)
     }
+}
+
+/// A face set's optional `PnIndex` list (empty when `$`).
+fn index_list(v: &Value) -> Vec<usize> {
+    v.as_list()
+        .map(|l| {
+            l.iter()
+                .filter_map(|x| x.as_f64())
+                .map(|x| x as usize)
+                .collect()
+        })
+        .unwrap_or_default()
 }
 
 /// Points of a face set by their 1-based indices, through the optional 1-based `PnIndex`.
