@@ -9,6 +9,7 @@
 
 pub mod csg;
 pub mod geometry;
+mod loops;
 pub mod step;
 pub mod zones;
 
@@ -76,6 +77,7 @@ pub fn model_from_step(f: &StepFile, path: &Path) -> Result<IfcModel> {
     let schema = f.header.schemas.first().cloned().unwrap_or_default();
     let (length_scale, angle_scale) = units(f);
     let g = Geo::new(f, length_scale, angle_scale);
+    let prec = precision_m(f, length_scale);
     let mut m = IfcModel {
         schema,
         length_scale,
@@ -115,7 +117,7 @@ pub fn model_from_step(f: &StepFile, path: &Path) -> Result<IfcModel> {
             let name = text(e, 2)
                 .or_else(|| text(e, 7))
                 .unwrap_or_else(|| format!("space #{}", e.id));
-            let mesh = to_mesh(&faces, length_scale, &name);
+            let mesh = to_mesh(&faces, length_scale, prec, &name);
             if !mesh.faces.is_empty() {
                 m.spaces.push(Zone {
                     name,
@@ -135,7 +137,7 @@ pub fn model_from_step(f: &StepFile, path: &Path) -> Result<IfcModel> {
         let name = text(e, 2)
             .or_else(|| guid.clone())
             .unwrap_or_else(|| label.clone());
-        let mesh = to_mesh(&faces, length_scale, &name);
+        let mesh = to_mesh(&faces, length_scale, prec, &name);
         if mesh.faces.is_empty() {
             m.skipped.push(Skipped {
                 product: label,
@@ -287,9 +289,18 @@ fn cut_opening(g: &Geo, opening: u32, faces: &mut Faces, label: &str, skipped: &
     }
 }
 
-/// Welds the faces' vertices (exactly equal after scaling) into one mesh group; drops faces
-/// without area.
-fn to_mesh(faces: &Faces, scale: f64, name: &str) -> Mesh {
+/// The model context's precision in metres (points closer than this are one point), kept
+/// between 0.1 um and 0.1 mm; 0.01 mm when the file states none.
+fn precision_m(f: &StepFile, length_scale: f64) -> f64 {
+    f.of_class("IFCGEOMETRICREPRESENTATIONCONTEXT")
+        .find_map(|c| c.arg(3).as_f64())
+        .map(|p| (p * length_scale).clamp(1e-7, 1e-4))
+        .unwrap_or(1e-5)
+}
+
+/// Welds the faces' vertices (exactly equal after scaling) into one mesh group, cleans each
+/// loop at the file's precision `prec` (metres; see `loops`), and drops faces without area.
+fn to_mesh(faces: &Faces, scale: f64, prec: f64, name: &str) -> Mesh {
     let mut mesh = Mesh {
         groups: vec![name.to_string()],
         ..Default::default()
@@ -312,10 +323,9 @@ fn to_mesh(faces: &Faces, scale: f64, name: &str) -> Mesh {
                 mesh.positions.push(p);
                 next
             });
-            if verts.last() != Some(&v) && verts.first() != Some(&v) {
-                verts.push(v);
-            }
+            verts.push(v);
         }
+        let verts = loops::clean_loop(&mesh.positions, verts, prec);
         if verts.len() < 3 {
             continue;
         }
