@@ -56,6 +56,9 @@ def compare(plumb, path):
     print(f"{path}: {len(doc['elements'])} plumb elements, {len(ios)} IfcOpenShell shapes, "
           f"{len(rows)} compared, {len(ok)} pass (bbox <= 1 mm and area <= 0.5 %), "
           f"{len(missing)} without an IfcOpenShell shape")
+    if rows:
+        print(f"   largest differences: bbox {max(r[2] for r in rows)*1000:.4f} mm, "
+              f"area {max(r[3] for r in rows)*100:.4f} %")
     bad = sorted((r for r in rows if r not in ok), key=lambda r: -max(r[2] / 0.001, r[3] / 0.005))
     for r in bad[:8]:
         print(f"   worst: {r[0]} ({r[1]}): bbox off {r[2]*1000:.1f} mm, area {r[4]:.3f} vs {r[5]:.3f} m2 ({r[3]*100:.2f} %)")

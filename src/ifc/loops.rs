@@ -198,8 +198,15 @@ mod tests {
         let net = area(&pos, &v);
         let out = clean_loop(&pos, v, 1e-5);
         assert_eq!(out, vec![0, 1, 4, 5, 6]);
-        assert!((area(&pos, &out) - 1.0).abs() < 1e-12, "{}", area(&pos, &out));
-        assert!((net - 0.97).abs() < 1e-12, "Newell nets the lobe off: {net}");
+        assert!(
+            (area(&pos, &out) - 1.0).abs() < 1e-12,
+            "{}",
+            area(&pos, &out)
+        );
+        assert!(
+            (net - 0.97).abs() < 1e-12,
+            "Newell nets the lobe off: {net}"
+        );
     }
 
     #[test]

@@ -662,6 +662,50 @@ mod tests {
     }
 
     #[test]
+    fn brep_loop_spike_and_backward_lobe_are_not_surface() {
+        // One face: the unit square in x-z, its bottom edge carrying a 2 um wide spike 0.3 m
+        // down at x = 0.2 and a clockwise lobe below x = 0.5; the context precision is 10 um.
+        let pts = [
+            (0.0, 0.0),
+            (0.2, 0.0),
+            (0.200_001, -0.3),
+            (0.200_002, 0.0),
+            (0.5, 0.0),
+            (0.6, -0.3),
+            (0.4, -0.3),
+            (0.5, 0.0),
+            (1.0, 0.0),
+            (1.0, 1.0),
+            (0.0, 1.0),
+        ];
+        let mut d = String::from(
+            "#1=IFCGEOMETRICREPRESENTATIONCONTEXT($,'Model',3,1.E-05,$,$);\
+             #2=IFCCARTESIANPOINT((0.,0.,0.));#3=IFCAXIS2PLACEMENT3D(#2,$,$);\
+             #4=IFCLOCALPLACEMENT($,#3);",
+        );
+        for (k, (x, z)) in pts.iter().enumerate() {
+            d += &format!("#{}=IFCCARTESIANPOINT(({x:?},0.,{z:?}));", 100 + k);
+        }
+        let refs: Vec<String> = (0..pts.len()).map(|k| format!("#{}", 100 + k)).collect();
+        d += &format!(
+            "#10=IFCPOLYLOOP(({}));#11=IFCFACEOUTERBOUND(#10,.T.);#12=IFCFACE((#11));\
+             #13=IFCCLOSEDSHELL((#12));#14=IFCFACETEDBREP(#13);\
+             #15=IFCSHAPEREPRESENTATION(#1,'Body','Brep',(#14));\
+             #16=IFCPRODUCTDEFINITIONSHAPE($,$,(#15));\
+             #17=IFCBUILDINGELEMENTPROXY('0',$,'P',$,$,#4,#16,$,$);",
+            refs.join(",")
+        );
+        let m = model(&d).unwrap();
+        let e = &m.design.elements[0];
+        let b = e.bbox();
+        assert!(
+            b.min.z.abs() < 1e-12 && (b.max.z - 1.0).abs() < 1e-12,
+            "{b:?}"
+        );
+        assert!((e.raw_area() - 1.0).abs() < 1e-9, "{}", e.raw_area());
+    }
+
+    #[test]
     fn opening_is_cut_and_unsupported_items_are_named() {
         let data = format!(
             "{WALL_MM}#20=IFCRECTANGLEPROFILEDEF(.AREA.,$,#4,1000.,1000.);#21=IFCCARTESIANPOINT((1500.,-100.,1500.));\
