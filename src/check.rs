@@ -439,7 +439,8 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         ..Default::default()
     };
     progress.start("measure", Some(design.surfaces.len() as u64));
-    let measurements = measure::measure_all(&located, &registered, &assigned, &mopts);
+    let measurements =
+        measure::measure_located(&design.surfaces, &located, &registered, &assigned, &mopts);
     progress.finish("measure");
     timings.push(("measure", t.elapsed().as_secs_f64()));
 

@@ -228,6 +228,24 @@ pub fn locate_elements(
                 .into_iter()
                 .map(|c| refine(&fine, &samples, c, 0.02, reach(0.12)))
                 .collect();
+            // Directions the element's faces do not pin stay at the design's: a beam has no
+            // visible faces across its length (its ends sit on columns), so whatever slide
+            // along it scores best is the neighbours' doing, not the beam's. Candidates are
+            // compared pinned, like with like.
+            let pinned: [bool; 3] = [0, 1, 2].map(|k| {
+                samples.iter().map(|(_, n)| axis_share(n, k)).sum::<f64>() / total >= 0.05
+            });
+            let refined: Vec<(Vector3<f64>, usize)> = refined
+                .into_iter()
+                .map(|(mut t, _)| {
+                    for k in 0..3 {
+                        if !pinned[k] {
+                            t[k] = t0[k];
+                        }
+                    }
+                    (t, score(&fine, &samples, &t))
+                })
+                .collect();
             // Near-ties go to the shortest move: a beam that grew at one end fits shifted
             // along its length almost as well as in place.
             let top = refined.iter().map(|r| r.1).max().unwrap_or(0);
@@ -237,15 +255,6 @@ pub fn locate_elements(
                 .min_by(|a, b| a.0.norm().total_cmp(&b.0.norm()))
                 .copied();
             if let Some((mut t, _)) = best {
-                // Directions the element's faces do not pin stay at the design's: a beam has
-                // no visible faces across its length (its ends sit on columns), so whatever
-                // slide along it scores best is the neighbours' doing, not the beam's.
-                for k in 0..3 {
-                    let pin = samples.iter().map(|(_, n)| axis_share(n, k)).sum::<f64>() / total;
-                    if pin < 0.05 {
-                        t[k] = t0[k];
-                    }
-                }
                 let s = score(&fine, &samples, &t);
                 // Of the rest, components the score does not need (a column's height).
                 for k in 0..3 {
@@ -261,8 +270,13 @@ pub fn locate_elements(
                 // Only elements essentially absent where designed move: one seen there in part
                 // (raised with a taller storey, occluded) is measured in place, where its
                 // grown sides show, and a partial fit elsewhere proves nothing.
-                let clear = (s0 as f64) < 0.25 * total
-                    && s as f64 >= 2.0 * s0 as f64 + 8.0
+                let absent = (s0 as f64) < 0.25 * total && s as f64 >= 2.0 * s0 as f64 + 8.0;
+                // Or absent as far as the faces that can tell: a column moved along the wall
+                // it stands in keeps its faces parallel to the move on the wall's planes, so
+                // only the faces across the move (its 5 cm strips) show where it went.
+                let across =
+                    s as f64 >= 1.5 * s0 as f64 + 8.0 && absent_across(&fine, &samples, &t0, &t);
+                let clear = (absent || across)
                     && s as f64 >= 0.95 * top as f64
                     && s as f64 >= 0.15 * total
                     && (s0 as f64) < 0.95 * top as f64;
@@ -274,6 +288,38 @@ pub fn locate_elements(
             out
         })
         .collect()
+}
+
+/// True when the samples on faces across the move `from → to` (weighted by the square of
+/// their normal's share along it) are mostly unseen at `from` and mostly seen at `to`.
+fn absent_across(
+    occ: &Occupancy,
+    samples: &[(Point3<f64>, [i8; 3])],
+    from: &Vector3<f64>,
+    to: &Vector3<f64>,
+) -> bool {
+    let d = to - from;
+    let len = d.norm();
+    if len.is_nan() || len <= 0.0 {
+        return false;
+    }
+    let d = d / len;
+    let (mut total, mut at_from, mut at_to) = (0.0, 0.0, 0.0);
+    for (p, n) in samples {
+        let l2: i32 = n.iter().map(|&x| x as i32 * x as i32).sum();
+        if l2 == 0 {
+            continue;
+        }
+        let c = (n[0] as f64 * d.x + n[1] as f64 * d.y + n[2] as f64 * d.z).powi(2) / l2 as f64;
+        total += c;
+        if occ.hit(&(p + from), n) {
+            at_from += c;
+        }
+        if occ.hit(&(p + to), n) {
+            at_to += c;
+        }
+    }
+    total >= 8.0 && at_to >= 0.2 * total && at_from <= 0.25 * at_to
 }
 
 /// The best translation on a plan grid of `step` within `reach` (the shortest among ties).
@@ -372,13 +418,7 @@ mod tests {
                 support_shifted: 0.0,
             }],
         );
-        let t = crate::register::sample_surfaces(&moved, 0.02);
-        let cloud = PointCloud {
-            frame: Default::default(),
-            normals: t.normals.iter().map(|n| n.into_inner()).collect(),
-            positions: t.points,
-        };
-        (surfaces, cloud)
+        (surfaces, sampled(&moved))
     }
 
     #[test]
@@ -392,6 +432,50 @@ mod tests {
             shifts[0].shift
         );
         assert!(shifts[0].support_shifted > 0.8 && shifts[0].support_at_design < 0.2);
+    }
+
+    /// A column (x 0-0.3) standing in a 20 cm wall along y that it overlaps by 5 cm each side,
+    /// with the column at `y0`; surfaces of the design and a cloud of the build with the
+    /// column at `built_y0`.
+    fn column_in_wall(y0: f64, built_y0: f64) -> (Vec<Surface>, PointCloud) {
+        use crate::design::surfaces::tests::{box_mesh, design_of};
+        let layout = |y: f64| {
+            design_of(&[
+                box_mesh("c", [0.0, y, 0.0], [0.3, y + 0.3, 3.0]),
+                box_mesh("w", [0.05, -3.0, 0.0], [0.25, 6.0, 3.0]),
+            ])
+        };
+        let opts = Default::default();
+        let surfaces = crate::design::surfaces::visible_surfaces(&layout(y0), &opts);
+        let built = crate::design::surfaces::visible_surfaces(&layout(built_y0), &opts);
+        (surfaces, sampled(&built))
+    }
+
+    /// A noiseless 2 cm sample of built surfaces, with their normals.
+    fn sampled(built: &[Surface]) -> PointCloud {
+        let t = crate::register::sample_surfaces(built, 0.02);
+        PointCloud {
+            frame: Default::default(),
+            normals: t.normals.iter().map(|n| n.into_inner()).collect(),
+            positions: t.points,
+        }
+    }
+
+    #[test]
+    fn a_column_built_30cm_along_its_wall_is_found_there() {
+        // Its big faces lie on planes the wall keeps either way; only the strips across the
+        // move show where it stands.
+        let (surfaces, cloud) = column_in_wall(1.0, 1.3);
+        let shifts = locate_elements(&surfaces, &cloud, 2, &LocateOptions::default());
+        assert!(
+            (shifts[0].shift - Vector3::new(0.0, 0.3, 0.0)).norm() < 0.03,
+            "found {:?}",
+            shifts[0].shift
+        );
+        assert_eq!(shifts[1].shift, Vector3::zeros(), "the wall stays");
+        let (surfaces, cloud) = column_in_wall(1.0, 1.0);
+        let shifts = locate_elements(&surfaces, &cloud, 2, &LocateOptions::default());
+        assert_eq!(shifts[0].shift, Vector3::zeros());
     }
 
     #[test]

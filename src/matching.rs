@@ -41,6 +41,9 @@ pub struct MatchOptions {
     pub coplanar_tol: f64,
     /// Fewest points a region must give a surface for the pair to count.
     pub min_points: usize,
+    /// A region off a surface's plane must have a quarter of its footprint points within this
+    /// in-plane distance of the polygon, m.
+    pub overlap_reach: f64,
     /// Trust the signs of the cloud's normals (e.g. oriented towards the scanner). PCA normals
     /// have no sign, so this is off by default; even when on, a region whose normals disagree
     /// among themselves is treated as unoriented.
@@ -56,6 +59,7 @@ impl Default for MatchOptions {
             footprint_margin: 0.6,
             coplanar_tol: 0.03,
             min_points: 10,
+            overlap_reach: 0.05,
             oriented_normals: false,
         }
     }
@@ -557,13 +561,14 @@ fn candidates(
             if sign.is_some_and(|sg| sg * c < 0.0) {
                 continue;
             }
-            let (mut k, mut sum_h, mut sum_d) = (0usize, 0.0, 0.0);
+            let (mut k, mut over, mut sum_h, mut sum_d) = (0usize, 0usize, 0.0, 0.0);
             for &i in &r.points {
                 let Some(p) = cloud.positions.get(i as usize) else {
                     continue;
                 };
                 if let Some((d2, h)) = f.locate(p, opts.footprint_margin) {
                     k += 1;
+                    over += (d2 <= opts.overlap_reach) as usize;
                     sum_h += h;
                     sum_d += (d2 * d2 + h * h).sqrt().min(opts.d_max);
                 }
@@ -572,7 +577,13 @@ fn candidates(
                 continue;
             }
             let offset = sum_h / k as f64;
-            if offset.abs() <= opts.max_offset {
+            // Off the design plane and beside the polygon rather than over it: a neighbouring
+            // parallel face (the partition face running up to a moved column's 5 cm strip, a
+            // few centimetres in front of it), not this surface built elsewhere. A surface
+            // built off its plane still lies over its polygon; one that grew in its plane
+            // stays on it.
+            let beside = 4 * over < k;
+            if offset.abs() <= opts.max_offset && !(beside && offset.abs() > opts.coplanar_tol) {
                 out.push(Candidate {
                     region: ri,
                     surface: si,
@@ -948,6 +959,45 @@ mod tests {
             .map(|&i| cloud.positions[i as usize][k])
             .sum::<f64>()
             / m.points.len() as f64
+    }
+
+    #[test]
+    fn a_parallel_face_beside_a_strip_is_not_the_strip() {
+        // A column's 5 cm strip (x 1.00-1.05, facing -y at y = 0) whose own points are
+        // missing, and a wall face 7 cm in front of its plane running up to it from the side.
+        let strip = rect_surface("c:0", 0, [1.0, 0.0, 0.0], [1.05, 0.0, 2.5], -1.0);
+        let mut rng = SmallRng::seed_from_u64(5);
+        let mut pts = Vec::new();
+        rect(
+            &mut rng,
+            [0.3, -0.07, 0.0],
+            [0.99, -0.07, 2.5],
+            S,
+            SIGMA,
+            &mut pts,
+        );
+        let (_, _, m) = run(std::slice::from_ref(&strip), pts.clone());
+        assert!(
+            m.per_surface[0]
+                .as_ref()
+                .is_none_or(|s| s.regions.is_empty()),
+            "{:?}",
+            m.per_surface[0].as_ref().map(|s| &s.region_label)
+        );
+        // The same strip grown to 30 cm in its own plane is still itself.
+        let mut grown = Vec::new();
+        rect(
+            &mut rng,
+            [0.75, 0.0, 0.0],
+            [1.05, 0.0, 2.5],
+            S,
+            SIGMA,
+            &mut grown,
+        );
+        let (_, _, m) = run(std::slice::from_ref(&strip), grown);
+        assert!(m.per_surface[0]
+            .as_ref()
+            .is_some_and(|s| !s.regions.is_empty()));
     }
 
     #[test]

@@ -221,6 +221,32 @@ impl EndModel {
             .collect();
         EndModel { ends }
     }
+
+    /// The end model of surfaces moved with their elements (`located`), with the seams and
+    /// bounding neighbours of the design (`design`, same surfaces unmoved).
+    ///
+    /// Which face bounds which is topology, and a building keeps it when an element is built
+    /// elsewhere: a column built 55 cm along its facade still stands under the slab edge that
+    /// grew to reach it, and still ends on the wall faces either side. Worked out on the moved
+    /// surfaces instead, the column's face would lose its seam with the slab edge (whose design
+    /// polygon stops short of the moved column) and measure the slab edge as its own height.
+    /// A seam found either way is kept: a seam only ever withholds an end that the points
+    /// cannot show.
+    pub fn located(design: &[Surface], located: &[Surface]) -> Self {
+        let mut model = EndModel::new(design);
+        if design.len() != located.len() {
+            return EndModel::new(located);
+        }
+        let moved = EndModel::new(located);
+        for (d, m) in model.ends.iter_mut().zip(moved.ends) {
+            for (da, ma) in d.iter_mut().zip(m) {
+                for (de, me) in da.iter_mut().zip(ma) {
+                    de.flush |= me.flush;
+                }
+            }
+        }
+        model
+    }
 }
 
 #[allow(clippy::needless_range_loop)] // `axis` indexes several per-axis arrays at once.
@@ -461,7 +487,19 @@ pub fn measure_all(
     assigned: &[Vec<u32>],
     opts: &MeasureOptions,
 ) -> Vec<Option<Measurement>> {
-    let model = EndModel::new(surfaces);
+    measure_located(surfaces, surfaces, cloud, assigned, opts)
+}
+
+/// [`measure_all`] for surfaces moved with their elements (`located`), keeping the design's
+/// seams and bounding neighbours (see [`EndModel::located`]).
+pub fn measure_located(
+    design: &[Surface],
+    surfaces: &[Surface],
+    cloud: &PointCloud,
+    assigned: &[Vec<u32>],
+    opts: &MeasureOptions,
+) -> Vec<Option<Measurement>> {
+    let model = EndModel::located(design, surfaces);
     let fits = fit_planes(surfaces, cloud, assigned, opts);
     let bounds: Vec<Option<PlaneFit>> = (0..surfaces.len())
         .map(|j| {
@@ -1125,6 +1163,24 @@ mod tests {
             },
             assigned,
         )
+    }
+
+    #[test]
+    fn a_moved_column_keeps_its_seam_with_the_slab_edge_above() {
+        // A column face under a coplanar slab edge; the column built 55 cm along the facade
+        // (the slab edge grew to reach it, its design polygon did not).
+        let o = Point3::new(0.0, 0.0, 0.0);
+        let n = Vector3::new(0.0, -1.0, 0.0);
+        let column = rect("c:0", o, n, [0.0, 0.3], [0.0, 3.0]);
+        let mut edge = rect("s:0", o, n, [-2.0, 0.3], [3.0, 3.2]);
+        edge.element = 1;
+        let design = vec![column, edge];
+        let mut located = design.clone();
+        located[0].frame.origin += Vector3::new(0.55, 0.0, 0.0);
+        located[0].centroid += Vector3::new(0.55, 0.0, 0.0);
+        assert!(EndModel::new(&design).ends[0][1][1].flush);
+        assert!(!EndModel::new(&located).ends[0][1][1].flush);
+        assert!(EndModel::located(&design, &located).ends[0][1][1].flush);
     }
 
     #[test]
