@@ -193,9 +193,10 @@ fn sor(path: &Path, k: usize, sigma: f64) -> Res<()> {
     let t = Instant::now();
     let (kept, out) = remove_statistical_outliers(cloud, k, sigma);
     println!(
-        "RESULT stage=sor points={n} kept={} removed={} secs={:.3}",
+        "RESULT stage=sor points={n} kept={} removed={} threshold_m={:.5} secs={:.3}",
         kept.len(),
         out.removed,
+        out.threshold_m,
         t.elapsed().as_secs_f64()
     );
     Ok(())

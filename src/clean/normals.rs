@@ -7,7 +7,6 @@
 use super::knn::Knn;
 use crate::geom::{Matrix3, Point3, Vector3};
 use nalgebra::SymmetricEigen;
-use rayon::prelude::*;
 
 /// Normals and surface variation (λ0 / (λ0 + λ1 + λ2), 0 on a perfect plane, 1/3 isotropic).
 #[derive(Debug, Clone, Default)]
@@ -63,28 +62,35 @@ pub fn estimate_normals(positions: &[Point3<f64>], k: usize) -> Normals {
     let tree = Knn::new(positions);
     let centroid =
         positions.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / positions.len() as f64;
-    let (normals, curvature): (Vec<_>, Vec<_>) = positions
-        .par_iter()
-        .map(|p| {
-            let nb: Vec<Point3<f64>> = tree
-                .nearest_k(p, k.max(3))
-                .iter()
-                .map(|&(i, _)| positions[i])
-                .collect();
-            match pca_normal(&nb) {
-                Some((n, c)) => {
-                    let n = if n.dot(&(p.coords - centroid)) < 0.0 {
-                        -n
-                    } else {
-                        n
-                    };
-                    (n, c)
-                }
-                None => (Vector3::z(), 1.0 / 3.0),
-            }
+    let (normals, curvature) = tree
+        .map_self_knn(positions, k.max(3), |i, nb| {
+            oriented_normal(positions, i, nb, &centroid)
         })
+        .into_iter()
         .unzip();
     Normals { normals, curvature }
+}
+
+/// The PCA normal of point `i` from its neighbour list, pointing away from `centroid`; +Z and
+/// curvature 1/3 without a usable neighbourhood.
+pub(crate) fn oriented_normal(
+    positions: &[Point3<f64>],
+    i: usize,
+    nb: &[(usize, f64)],
+    centroid: &Vector3<f64>,
+) -> (Vector3<f64>, f64) {
+    let pts: Vec<Point3<f64>> = nb
+        .iter()
+        .filter_map(|&(j, _)| positions.get(j).copied())
+        .collect();
+    let p = positions.get(i).map_or(*centroid, |p| p.coords);
+    match pca_normal(&pts) {
+        Some((n, c)) => {
+            let n = if n.dot(&(p - centroid)) < 0.0 { -n } else { n };
+            (n, c)
+        }
+        None => (Vector3::z(), 1.0 / 3.0),
+    }
 }
 
 #[cfg(test)]

@@ -2,7 +2,6 @@
 
 use super::knn::Knn;
 use crate::cloud::PointCloud;
-use rayon::prelude::*;
 
 /// What statistical outlier removal did.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -33,15 +32,7 @@ pub fn remove_statistical_outliers(
     }
     let tree = Knn::new(&cloud.positions);
     // k + 1 because the query point is its own nearest neighbour.
-    let mean_d: Vec<f64> = cloud
-        .positions
-        .par_iter()
-        .map(|p| {
-            let nb = tree.nearest_k(p, k + 1);
-            let s: f64 = nb.iter().skip(1).map(|x| x.1).sum();
-            s / (nb.len().saturating_sub(1).max(1)) as f64
-        })
-        .collect();
+    let mean_d: Vec<f64> = tree.map_self_knn(&cloud.positions, k + 1, |_, nb| mean_skip_first(nb));
     // Sequential sums: the threshold is the same for any thread count.
     let mean = mean_d.iter().sum::<f64>() / n as f64;
     let var = mean_d.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / n as f64;
@@ -83,6 +74,12 @@ pub fn remove_statistical_outliers(
             warning: None,
         },
     )
+}
+
+/// Mean distance of a neighbour list without its first entry (the query point itself).
+pub(crate) fn mean_skip_first(nb: &[(usize, f64)]) -> f64 {
+    let s: f64 = nb.iter().skip(1).map(|x| x.1).sum();
+    s / (nb.len().saturating_sub(1).max(1)) as f64
 }
 
 #[cfg(test)]
