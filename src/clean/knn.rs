@@ -17,7 +17,7 @@ use rayon::prelude::*;
 const LEAF: usize = 16;
 
 /// Largest `k` served by the fixed-size candidate array (larger `k` use a growable one).
-const SMALL_K: usize = 32;
+pub(crate) const SMALL_K: usize = 32;
 
 /// Subtrees at least this large are built on two threads.
 const PAR_BUILD: usize = 1 << 15;
@@ -77,7 +77,7 @@ pub struct Knn {
 }
 
 /// Collects the best candidates of one query, ordered by `(d², index)`.
-trait Collect {
+pub(crate) trait Collect {
     /// Squared distance beyond which nothing can enter (ties at it still can).
     fn bound(&self) -> f64;
     /// Offers a candidate; `d2` is already known to be `<= bound()`.
@@ -85,7 +85,7 @@ trait Collect {
 }
 
 /// The `k <= N` best so far in a fixed array: no allocation per query.
-struct Small<const N: usize> {
+pub(crate) struct Small<const N: usize> {
     k: usize,
     len: usize,
     r2: f64,
@@ -93,7 +93,7 @@ struct Small<const N: usize> {
 }
 
 impl<const N: usize> Small<N> {
-    fn new(k: usize, r2: f64) -> Self {
+    pub(crate) fn new(k: usize, r2: f64) -> Self {
         Small {
             k: k.min(N),
             len: 0,
@@ -102,7 +102,7 @@ impl<const N: usize> Small<N> {
         }
     }
 
-    fn as_slice(&self) -> &[(f64, u32)] {
+    pub(crate) fn as_slice(&self) -> &[(f64, u32)] {
         &self.items[..self.len]
     }
 }
@@ -256,8 +256,37 @@ impl Knn {
     /// For every point of `points` — the slice this tree was built from — calls `f(index,
     /// neighbours)` with its `k` nearest points (itself included, as [`Knn::nearest_k`] would
     /// return them) and returns the results by index. Much faster than one query per point:
-    /// queries run in tree order, each seeded with its own leaf.
+    /// a cell grid answers most points (see `grid`), the tree the rest.
     pub fn map_self_knn<T, F>(&self, points: &[Point3<f64>], k: usize, f: F) -> Vec<T>
+    where
+        T: Send + Default + Clone,
+        F: Fn(usize, &[(usize, f64)]) -> T + Sync,
+    {
+        if self.ids.iter().any(|&i| i as usize >= points.len()) {
+            return self.map_each(points, k, &f);
+        }
+        if let Some(out) = super::grid::map_self_knn(self, points, k, &f) {
+            return out;
+        }
+        self.map_self_tree(points, k, f)
+    }
+
+    fn map_each<T, F>(&self, points: &[Point3<f64>], k: usize, f: &F) -> Vec<T>
+    where
+        T: Send + Default + Clone,
+        F: Fn(usize, &[(usize, f64)]) -> T + Sync,
+    {
+        let mut out = vec![T::default(); points.len()];
+        out.par_iter_mut().enumerate().for_each(|(i, o)| {
+            if let Some(p) = points.get(i) {
+                *o = f(i, &self.nearest_k(p, k));
+            }
+        });
+        out
+    }
+
+    /// [`Knn::map_self_knn`] on the tree alone: tree order, seeded by the own leaf.
+    pub(crate) fn map_self_tree<T, F>(&self, points: &[Point3<f64>], k: usize, f: F) -> Vec<T>
     where
         T: Send + Default + Clone,
         F: Fn(usize, &[(usize, f64)]) -> T + Sync,

@@ -3,6 +3,7 @@
 //! [`voxel::VoxelGrid`] is the streaming stage (fed chunk by chunk while the scan is read);
 //! [`clean`] runs the whole-cloud stages on its output.
 
+mod grid;
 pub mod knn;
 pub mod normals;
 pub mod outliers;
