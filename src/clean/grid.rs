@@ -65,7 +65,7 @@ impl Grid {
         let mut scale = 0.0f64;
         for a in 0..3 {
             let n = ((hi[a] - lo[a]) / cell).floor() + 1.0;
-            if !(n < (1u64 << 40) as f64) {
+            if n.is_nan() || n >= (1u64 << 40) as f64 {
                 return None;
             }
             dims[a] = n as u64;

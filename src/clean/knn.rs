@@ -74,6 +74,8 @@ pub struct Knn {
     leaves: Vec<u32>,
     /// Parent of each node (`u32::MAX` for the root).
     parent: Vec<u32>,
+    /// Tree position of each original index (`u32::MAX`: not indexed).
+    pos_of: Vec<u32>,
 }
 
 /// Collects the best candidates of one query, ordered by `(d², index)`.
@@ -199,8 +201,13 @@ impl Knn {
                 parent[right as usize] = i as u32;
             }
         }
-        let (pts, ids) = items.into_iter().unzip();
+        let (pts, ids): (Vec<[f64; 3]>, Vec<u32>) = items.into_iter().unzip();
+        let mut pos_of = vec![u32::MAX; points.len()];
+        for (j, &i) in ids.iter().enumerate() {
+            pos_of[i as usize] = j as u32;
+        }
         Knn {
+            pos_of,
             pts,
             ids,
             nodes,
@@ -243,6 +250,36 @@ impl Knn {
         }
         let mut best = Small::<1>::new(1, r2);
         self.visit(0, &[p.x, p.y, p.z], u32::MAX, &mut best);
+        best.as_slice()
+            .first()
+            .map(|&(d2, i)| (i as usize, d2.sqrt()))
+    }
+
+    /// [`Knn::nearest_within`] with point `hint` offered first: the same answer, found faster
+    /// when the hint is close (ICP passes the previous iteration's match).
+    pub fn nearest_within_hint(
+        &self,
+        p: &Point3<f64>,
+        r: f64,
+        hint: usize,
+    ) -> Option<(usize, f64)> {
+        let r2 = r * r;
+        if self.nodes.is_empty() || r2.is_nan() {
+            return None;
+        }
+        let q = [p.x, p.y, p.z];
+        let mut best = Small::<1>::new(1, r2);
+        if let Some(a) = self
+            .pos_of
+            .get(hint)
+            .and_then(|&j| self.pts.get(j as usize))
+        {
+            let d2 = (a[0] - q[0]).powi(2) + (a[1] - q[1]).powi(2) + (a[2] - q[2]).powi(2);
+            if d2 <= best.bound() {
+                best.offer(d2, hint as u32);
+            }
+        }
+        self.visit(0, &q, u32::MAX, &mut best);
         best.as_slice()
             .first()
             .map(|&(d2, i)| (i as usize, d2.sqrt()))
@@ -575,6 +612,35 @@ mod tests {
             got[17].iter().map(|x| x.0).collect::<Vec<_>>(),
             brute_nb.iter().map(|x| x.0).collect::<Vec<_>>()
         );
+    }
+
+    #[test]
+    fn hinted_nearest_equals_plain_nearest() {
+        let mut rng = SmallRng::seed_from_u64(13);
+        let pts: Vec<Point3<f64>> = (0..4000)
+            .map(|_| {
+                Point3::new(
+                    rng.random_range(0..60) as f64 * 0.01,
+                    rng.random_range(0..60) as f64 * 0.01,
+                    0.0,
+                )
+            })
+            .collect();
+        let tree = Knn::new(&pts);
+        for i in 0..500 {
+            let q = Point3::new(
+                rng.random_range(-0.1..0.7),
+                rng.random_range(-0.1..0.7),
+                0.0,
+            );
+            let hint = (i * 7919) % (pts.len() + 3);
+            for r in [0.005, 0.05, 1.0] {
+                assert_eq!(
+                    tree.nearest_within_hint(&q, r, hint),
+                    tree.nearest_within(&q, r)
+                );
+            }
+        }
     }
 
     #[test]

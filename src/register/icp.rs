@@ -133,6 +133,7 @@ pub fn icp(
     let mut scale = p.scale_start.max(p.scale_floor);
     let mut converged = false;
     let mut it = 0;
+    let mut hints = vec![usize::MAX; src.len()];
     while it < p.max_iterations {
         it += 1;
         let xs: Vec<(Point3<f64>, Vector3<f64>)> = src
@@ -143,11 +144,32 @@ pub fn icp(
         // The linearisation is about the centroid so that design coordinates far from the
         // origin do not make the rotation columns of the system huge.
         let c = xs.iter().fold(Vector3::zeros(), |a, x| a + x.0.coords) / xs.len().max(1) as f64;
-        let pairs: Vec<Option<Pair>> = xs
+        // Each point's nearest sample rarely moves far between iterations: the last one
+        // found (even if rejected for its normal) seeds the search.
+        let found: Vec<(Option<Pair>, usize)> = xs
             .par_iter()
-            .map(|(x, n)| {
-                let (r, j) = correspond(tree, target, x, n, scale + p.search_slack, cos_min)?;
-                Some((*x, target.normals.get(j)?.into_inner(), r))
+            .zip(hints.par_iter())
+            .map(|((x, n), &hint)| {
+                let radius = scale + p.search_slack;
+                let Some((j, _)) = tree.nearest_within_hint(x, radius, hint) else {
+                    return (None, hint);
+                };
+                let pair = (|| {
+                    let (q, nq) = (target.points.get(j)?, target.normals.get(j)?);
+                    if nq.dot(n).abs() < cos_min {
+                        return None;
+                    }
+                    Some((*x, nq.into_inner(), (x - q).dot(nq)))
+                })();
+                (pair, j)
+            })
+            .collect();
+        let pairs: Vec<Option<Pair>> = found
+            .iter()
+            .zip(hints.iter_mut())
+            .map(|((pair, j), h)| {
+                *h = *j;
+                *pair
             })
             .collect();
         let terms: Vec<Term> = pairs
