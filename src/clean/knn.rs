@@ -76,6 +76,8 @@ pub struct Knn {
     parent: Vec<u32>,
     /// Tree position of each original index (`u32::MAX`: not indexed).
     pos_of: Vec<u32>,
+    /// First tree position of each leaf of `leaves`.
+    leaf_starts: Vec<u32>,
 }
 
 /// Collects the best candidates of one query, ordered by `(d², index)`.
@@ -188,7 +190,7 @@ impl Knn {
             nodes = vec![EMPTY; node_count(items.len())];
             build(&mut items, 0, 0, &mut nodes);
         }
-        let leaves = nodes
+        let leaves: Vec<u32> = nodes
             .iter()
             .enumerate()
             .filter(|(_, n)| matches!(n.kind, Kind::Leaf { .. }))
@@ -206,7 +208,15 @@ impl Knn {
         for (j, &i) in ids.iter().enumerate() {
             pos_of[i as usize] = j as u32;
         }
+        let leaf_starts = leaves
+            .iter()
+            .filter_map(|&l: &u32| match nodes.get(l as usize).map(|n| n.kind) {
+                Some(Kind::Leaf { start, .. }) => Some(start),
+                _ => None,
+            })
+            .collect();
         Knn {
+            leaf_starts,
             pos_of,
             pts,
             ids,
@@ -269,20 +279,31 @@ impl Knn {
         }
         let q = [p.x, p.y, p.z];
         let mut best = Small::<1>::new(1, r2);
-        if let Some(a) = self
-            .pos_of
-            .get(hint)
-            .and_then(|&j| self.pts.get(j as usize))
-        {
-            let d2 = (a[0] - q[0]).powi(2) + (a[1] - q[1]).powi(2) + (a[2] - q[2]).powi(2);
-            if d2 <= best.bound() {
-                best.offer(d2, hint as u32);
+        let leaf = self.pos_of.get(hint).and_then(|&j| self.leaf_at(j));
+        match leaf {
+            // Bottom-up from the hint's leaf: no descent from the root.
+            Some((node, range)) => {
+                self.scan_leaf(range, &q, &mut best);
+                self.visit_up(node, &q, &mut best);
             }
+            None => self.visit(0, &q, u32::MAX, &mut best),
         }
-        self.visit(0, &q, u32::MAX, &mut best);
         best.as_slice()
             .first()
             .map(|&(d2, i)| (i as usize, d2.sqrt()))
+    }
+
+    /// The leaf holding tree position `pos`: its node and position range.
+    fn leaf_at(&self, pos: u32) -> Option<(u32, std::ops::Range<usize>)> {
+        let i = self
+            .leaf_starts
+            .partition_point(|&s| s <= pos)
+            .checked_sub(1)?;
+        let node = *self.leaves.get(i)?;
+        match self.nodes.get(node as usize)?.kind {
+            Kind::Leaf { start, end } if pos < end => Some((node, start as usize..end as usize)),
+            _ => None,
+        }
     }
 
     /// All points within distance `r` (inclusive), nearest first, ties by index.
