@@ -148,8 +148,10 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             opts.rules = resolve_rules(&rules)?;
             opts.voxel = voxel;
             let bars = Bars::new(no_progress);
-            let outcome = check::check(&opts, bars.as_progress())?;
+            let mut outcome = check::check(&opts, bars.as_progress())?;
+            let t = std::time::Instant::now();
             check::write_outputs(&out, &outcome)?;
+            outcome.timings.push(("write", t.elapsed().as_secs_f64()));
             drop(bars);
             print_summary(&outcome, &out);
             Ok(if outcome.report.summary.compliant {
