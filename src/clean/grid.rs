@@ -289,7 +289,7 @@ where
 }
 
 /// A cell edge that holds the k nearest neighbours of most points: the 90th percentile of the
-/// k-th neighbour distance over an even sample.
+/// k-th neighbour distance over an even sample, at most 1.5x its median.
 fn cell_size(tree: &Knn, points: &[Point3<f64>], k: usize) -> Option<f64> {
     let step = (points.len() / SIZE_SAMPLES).max(1);
     let mut d: Vec<f64> = points
@@ -303,5 +303,12 @@ fn cell_size(tree: &Knn, points: &[Point3<f64>], k: usize) -> Option<f64> {
     }
     let i = (d.len() * 9 / 10).min(d.len() - 1);
     d.select_nth_unstable_by(i, f64::total_cmp);
-    Some(d[i])
+    let p90 = d[i];
+    let m = d.len() / 2;
+    d.select_nth_unstable_by(m, f64::total_cmp);
+    // Capped at 1.5x the median: on a dense scan a tenth of the voxels can be isolated noise
+    // (one stray point makes one voxel), and its distances would size every surface point's
+    // block at several times what it needs (40 M points: 10 % noise voxels, clean 4x slower
+    // per voxel than at 10 M).
+    Some(p90.min(1.5 * d[m]))
 }
