@@ -211,6 +211,23 @@ pub struct EndModel {
 
 const PLANE_TOL: f64 = 0.003;
 
+/// How near an end line a bounding surface's points must be seen, metres.
+const BOUND_REACH: f64 = 0.3;
+/// How many of them.
+const BOUND_POINTS: usize = 8;
+
+/// Distance from `p` to the segment `a`-`b`.
+fn point_segment_distance(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
+    let ab = b - a;
+    let l2 = ab.norm_squared();
+    let t = if l2 > 0.0 {
+        ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - (a + ab * t)).norm()
+}
+
 impl EndModel {
     /// Works out, for each surface side end, its end bands, flush seams and bounding surfaces.
     pub fn new(surfaces: &[Surface]) -> Self {
@@ -509,21 +526,52 @@ pub fn measure_located(
             })
         })
         .collect();
+    let well_seen: Vec<bool> = (0..surfaces.len())
+        .map(|j| well_seen(&surfaces[j], bounds[j].as_ref(), cloud, &assigned[j], opts))
+        .collect();
+    let bounds = Bounds {
+        fits: &bounds,
+        well_seen: &well_seen,
+    };
     (0..surfaces.len())
-        .map(|i| {
-            measure_one(
-                i,
-                surfaces,
-                cloud,
-                &assigned[i],
-                &fits,
-                &bounds,
-                &model,
-                opts,
-            )
-        })
+        .map(|i| measure_one(i, surfaces, cloud, assigned, &fits, &bounds, &model, opts))
         .collect()
 }
+
+/// The planes that may bound neighbouring surfaces, and which of them are seen over a fair
+/// share of their own polygon.
+struct Bounds<'a> {
+    fits: &'a [Option<PlaneFit>],
+    well_seen: &'a [bool],
+}
+
+/// Whether a surface's fitted plane rests on points over at least [`WELL_SEEN`] of its polygon
+/// (a floor seen across the room, not a few points of a hidden face).
+fn well_seen(
+    s: &Surface,
+    fit: Option<&PlaneFit>,
+    cloud: &PointCloud,
+    idx: &[u32],
+    opts: &MeasureOptions,
+) -> bool {
+    let Some(fit) = fit else {
+        return false;
+    };
+    let tol = (4.0 * fit.rms).max(0.01);
+    // Over or at the polygon: a 5 cm ledge's voxels straddle its edges.
+    let over = idx
+        .iter()
+        .filter_map(|&k| cloud.positions.get(k as usize))
+        .filter(|p| fit.plane.signed_distance(p).abs() <= tol)
+        .filter(|p| polygon_distance(&s.rings, &s.frame.to_2d(p)) <= PATCH_REACH)
+        .count();
+    over as f64 * opts.spacing * opts.spacing >= WELL_SEEN * s.area
+}
+
+/// Share of its area a surface's points must cover for its plane to bound ends anywhere
+/// along it (about a point per 2 x 5 spacings; a hidden wall face matched to a few points
+/// covers 2 %).
+const WELL_SEEN: f64 = 0.1;
 
 /// Whether a fitted plane is the surface it was matched to, and so may bound its neighbours:
 /// most of its points lie over the design polygon. Under heavy occlusion a hidden sill or jamb
@@ -550,13 +598,14 @@ fn measure_one(
     i: usize,
     surfaces: &[Surface],
     cloud: &PointCloud,
-    idx: &[u32],
+    assigned: &[Vec<u32>],
     fits: &[Option<PlaneFit>],
-    bounds: &[Option<PlaneFit>],
+    bounds: &Bounds<'_>,
     model: &EndModel,
     opts: &MeasureOptions,
 ) -> Option<Measurement> {
     let s = &surfaces[i];
+    let idx: &[u32] = assigned.get(i).map_or(&[], |v| v.as_slice());
     let fit = fits[i]?;
     let n = s.frame.normal;
     // The built frame: the design frame moved onto the built plane, axes projected into it, so
@@ -598,6 +647,8 @@ fn measure_one(
         frame: &frame,
         surfaces,
         bounds,
+        cloud,
+        assigned,
         opts,
         sigma_pt: fit.rms.max(0.5e-3),
     };
@@ -754,12 +805,36 @@ struct EndContext<'a> {
     s: &'a Surface,
     frame: &'a crate::geom::PlaneFrame,
     surfaces: &'a [Surface],
-    bounds: &'a [Option<PlaneFit>],
+    bounds: &'a Bounds<'a>,
+    cloud: &'a PointCloud,
+    assigned: &'a [Vec<u32>],
     opts: &'a MeasureOptions,
     sigma_pt: f64,
 }
 
 impl EndContext<'_> {
+    /// Whether bounding surface `j`'s built plane can place the end `line`: it is seen over a
+    /// fair share of its polygon, or a few of its points lie on it within [`BOUND_REACH`] of
+    /// the line. A plane fitted to a few points elsewhere says nothing about this end: under
+    /// occlusion a wall's hidden inner face may be matched to a few points near its design
+    /// plane far from the window it bounds, while the wall was built 6 cm off.
+    fn seen_near(&self, j: usize, line: &[Point3<f64>; 2]) -> bool {
+        if self.bounds.well_seen.get(j).copied().unwrap_or(false) {
+            return true;
+        }
+        let (Some(Some(fit)), Some(idx)) = (self.bounds.fits.get(j), self.assigned.get(j)) else {
+            return false;
+        };
+        let tol = (4.0 * fit.rms).max(0.01);
+        idx.iter()
+            .filter_map(|&k| self.cloud.positions.get(k as usize))
+            .filter(|p| fit.plane.signed_distance(p).abs() <= tol)
+            .filter(|p| point_segment_distance(p, &line[0], &line[1]) <= BOUND_REACH)
+            .take(BOUND_POINTS)
+            .count()
+            >= BOUND_POINTS
+    }
+
     /// Finds every end, with the end bands of each side mapped by the other axis' map.
     #[allow(clippy::needless_range_loop)] // `axis` indexes several per-axis arrays at once.
     fn ends(&self, infos: &[[EndInfo; 2]; 2], pts2: &[Point2<f64>], map: &[Affine1; 2]) -> Ends {
@@ -796,8 +871,18 @@ impl EndContext<'_> {
                 let window = info.design + sign * (opts.search_margin - 2.0 * opts.spacing);
                 let edge = observed_edge(pts2, axis, e == 1, &bands, opts)
                     .filter(|x| sign * (x.0 - window) < 0.0);
-                let bound =
-                    bounding_position(s, self.frame, axis, info, self.surfaces, self.bounds);
+                let [lo, hi] = s.extent[other];
+                let line = [lo, hi].map(|x| s.frame.to_3d(&axis_point(axis, info.design, x)));
+                let seen_near = |j: usize| self.seen_near(j, &line);
+                let bound = bounding_position(
+                    s,
+                    self.frame,
+                    axis,
+                    info,
+                    self.surfaces,
+                    self.bounds.fits,
+                    &seen_near,
+                );
                 // Positive: the observed edge lies beyond (outward of) the other position.
                 let beyond = |x: f64, of: f64| sign * (x - of);
                 let pick = match (edge, bound, info.flush) {
@@ -814,6 +899,14 @@ impl EndContext<'_> {
                     // Points stopping short of a free end prove nothing: the rest may lie in a
                     // scan shadow — behind furniture, or seen by no station, where no occluder
                     // was scanned at all. Only an edge at or beyond the design end is observed.
+                    // An end the design closes with a perpendicular face is a crease, and
+                    // crease points are left out above: the points stop up to a spacing or
+                    // two short of it. Without that face's plane only points reaching the
+                    // design end show where it is.
+                    (Some(x), None, false) if !info.bounding.is_empty() => {
+                        let short = -beyond(x.0, info.design) > 0.5 * opts.spacing;
+                        (!short).then_some((x, EndSource::Edge))
+                    }
                     (Some(x), None, false) => {
                         let short = -beyond(x.0, info.design) > opts.agree_tol;
                         (!short).then_some((x, EndSource::Edge))
@@ -947,6 +1040,7 @@ fn bounding_position(
     info: &EndInfo,
     surfaces: &[Surface],
     fits: &[Option<PlaneFit>],
+    seen_near: &dyn Fn(usize) -> bool,
 ) -> Option<(f64, f64)> {
     let other = 1 - axis;
     let mid = 0.5 * (s.extent[other][0] + s.extent[other][1]);
@@ -956,6 +1050,7 @@ fn bounding_position(
         .bounding
         .iter()
         .filter_map(|&j| fits[j].map(|f| (j, f)))
+        .filter(|&(j, _)| seen_near(j))
         .max_by_key(|(_, f)| f.inliers)?;
     let (j, f) = best;
     let t = &surfaces[j];
@@ -1207,6 +1302,21 @@ mod tests {
         assert!(w.uncertainty[0] < 0.012, "{:?}", w.uncertainty);
         assert!(w.coverage > 0.95, "{}", w.coverage);
         assert!(w.offset.abs() < 0.002);
+    }
+
+    #[test]
+    fn a_bounding_plane_seen_only_far_from_the_end_does_not_place_it() {
+        // The slab is seen only in a strip 2.75 m from the wall, and 4 cm lower there: it says
+        // nothing about where the wall's foot is, which the wall's own points show.
+        let (s, mut cloud, mut a) = scene(false, true);
+        a[1].retain(|&k| cloud.positions[k as usize].y > 2.8);
+        for &k in &a[1] {
+            cloud.positions[k as usize].z -= 0.04;
+        }
+        let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
+        let w = m[0].as_ref().unwrap();
+        assert_eq!(w.ends[1][0], EndSource::Edge, "{:?}", w.ends);
+        assert!((w.built[1].unwrap() - 2.6).abs() < 0.006, "{:?}", w.built);
     }
 
     #[test]

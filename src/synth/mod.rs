@@ -56,9 +56,14 @@ pub fn thesis_design() -> Building {
 
 /// Thesis case `k` (see [`BuildingParams::thesis_variant`]; k = 0 is built exactly as designed).
 pub fn thesis_case(k: u8) -> Case {
-    let design = thesis_design();
-    let built = Building::new(&BuildingParams::thesis_variant(k));
-    let name = format!("thesis_{}", k.min(4));
+    plan_case("thesis", &BuildingParams::thesis(), k)
+}
+
+/// Case `k` of any plan: the plan as designed, built as its [`BuildingParams::variant`] `k`.
+pub fn plan_case(plan: &str, params: &BuildingParams, k: u8) -> Case {
+    let design = Building::new(params);
+    let built = Building::new(&params.variant(k));
+    let name = format!("{plan}_{}", k.min(4));
     let truth = Truth::new(&name, &design, &built);
     Case {
         name,

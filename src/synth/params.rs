@@ -99,7 +99,37 @@ impl BuildingParams {
     /// 4. X +55 cm, partition moved +0.30 m in Y, window `win1` moved +0.60 m along its wall,
     ///    door `d1` missing (walled up): out of limits, reveals of `d1` vanish.
     pub fn thesis_variant(k: u8) -> Self {
-        let mut p = Self::thesis();
+        Self::thesis().variant(k)
+    }
+
+    /// A second plan for checking that the method is not tuned to the thesis building:
+    /// 7.20 × 5.40 m, a partition at 2.40 m, 3.20 m storey, thicker walls and columns, and its
+    /// openings elsewhere (same ids, so [`BuildingParams::variant`] applies to it).
+    pub fn other_plan() -> Self {
+        BuildingParams {
+            length_x: 7.20,
+            length_y: 5.40,
+            grid_y_mid: 2.40,
+            height: 3.20,
+            wall_height: 2.80,
+            column_size: 0.35,
+            ext_wall_thickness: 0.25,
+            partition_thickness: 0.12,
+            beam_width: 0.35,
+            slab_thickness: 0.25,
+            openings: vec![
+                opening("d1", "w1", 2.20, 1.00, 0.0, 2.10),
+                opening("win1", "w2", 0.80, 1.50, 1.00, 1.30),
+                opening("win2", "w5", 0.50, 0.90, 0.90, 1.20),
+                opening("win3", "w4", 0.90, 1.00, 0.90, 1.20),
+                opening("d2", "w7", 3.00, 0.90, 0.0, 2.10),
+            ],
+        }
+    }
+
+    /// The as-built variant `k` of any plan, with the changes of [`BuildingParams::thesis_variant`].
+    pub fn variant(&self, k: u8) -> Self {
+        let mut p = self.clone();
         match k {
             0 => {}
             1 => p.length_x += 0.06,
