@@ -210,6 +210,22 @@ impl PlaneFrame {
     }
 }
 
+/// Distance from `p` to the segment `a`-`b` (to `a` when the segment has no length), in 2D or 3D.
+pub fn segment_distance<const D: usize>(
+    p: &nalgebra::Point<f64, D>,
+    a: &nalgebra::Point<f64, D>,
+    b: &nalgebra::Point<f64, D>,
+) -> f64 {
+    let ab = b - a;
+    let l2 = ab.norm_squared();
+    let t = if l2 > 0.0 {
+        ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - (a + ab * t)).norm()
+}
+
 /// Angle between two unit directions in degrees (0..180).
 pub fn angle_deg(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
     let c = a.dot(b) / (a.norm() * b.norm());

@@ -306,11 +306,7 @@ fn absent_across(
     let d = d / len;
     let (mut total, mut at_from, mut at_to) = (0.0, 0.0, 0.0);
     for (p, n) in samples {
-        let l2: i32 = n.iter().map(|&x| x as i32 * x as i32).sum();
-        if l2 == 0 {
-            continue;
-        }
-        let c = (n[0] as f64 * d.x + n[1] as f64 * d.y + n[2] as f64 * d.z).powi(2) / l2 as f64;
+        let c = share_along(n, &d);
         total += c;
         if occ.hit(&(p + from), n) {
             at_from += c;
@@ -345,11 +341,16 @@ fn grid_best(
 
 /// Squared share of a quantised normal along axis `k` (1 for a face facing along it).
 fn axis_share(n: &[i8; 3], k: usize) -> f64 {
+    share_along(n, &Vector3::ith(k, 1.0))
+}
+
+/// Squared share of a quantised normal along the unit direction `d` (0 for no normal).
+fn share_along(n: &[i8; 3], d: &Vector3<f64>) -> f64 {
     let l2: i32 = n.iter().map(|&x| x as i32 * x as i32).sum();
     if l2 == 0 {
         return 0.0;
     }
-    (n[k] as f64).powi(2) / l2 as f64
+    (n[0] as f64 * d.x + n[1] as f64 * d.y + n[2] as f64 * d.z).powi(2) / l2 as f64
 }
 
 /// The best few translations on the coarse grid (distinct by at least two steps).

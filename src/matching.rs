@@ -16,7 +16,7 @@
 
 use crate::cloud::PointCloud;
 use crate::design::Surface;
-use crate::geom::{Point2, Point3, Vector3};
+use crate::geom::{segment_distance, Point2, Point3, Vector3};
 use crate::segment::cloud::Region;
 use nalgebra::Matrix3;
 use std::collections::HashMap;
@@ -143,17 +143,6 @@ impl<'a> Footprint<'a> {
         let d = self.distance_2d(&q);
         (d <= margin).then(|| (d, self.s.frame.height(p)))
     }
-}
-
-fn segment_distance(q: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>) -> f64 {
-    let ab = b - a;
-    let l2 = ab.norm_squared();
-    let t = if l2 > 0.0 {
-        ((q - a).dot(&ab) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (q - (a + ab * t)).norm()
 }
 
 /// One admissible (region, surface) pairing.

@@ -14,7 +14,7 @@
 
 use crate::cloud::PointCloud;
 use crate::design::Surface;
-use crate::geom::{Plane, Point2, Point3, UnitVector3, Vector3};
+use crate::geom::{segment_distance, Plane, Point2, Point3, UnitVector3, Vector3};
 use nalgebra::{Matrix3, SymmetricEigen};
 
 /// Tuning of the measurement; the defaults suit 1–2 cm voxel clouds with a few mm of noise.
@@ -216,18 +216,6 @@ const BOUND_REACH: f64 = 0.3;
 /// How many of them.
 const BOUND_POINTS: usize = 8;
 
-/// Distance from `p` to the segment `a`-`b`.
-fn point_segment_distance(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
-    let ab = b - a;
-    let l2 = ab.norm_squared();
-    let t = if l2 > 0.0 {
-        ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p - (a + ab * t)).norm()
-}
-
 impl EndModel {
     /// Works out, for each surface side end, its end bands, flush seams and bounding surfaces.
     pub fn new(surfaces: &[Surface]) -> Self {
@@ -250,11 +238,11 @@ impl EndModel {
     /// A seam found either way is kept: a seam only ever withholds an end that the points
     /// cannot show.
     pub fn located(design: &[Surface], located: &[Surface]) -> Self {
-        let mut model = EndModel::new(design);
-        if design.len() != located.len() {
-            return EndModel::new(located);
-        }
         let moved = EndModel::new(located);
+        if design.len() != located.len() {
+            return moved;
+        }
+        let mut model = EndModel::new(design);
         for (d, m) in model.ends.iter_mut().zip(moved.ends) {
             for (da, ma) in d.iter_mut().zip(m) {
                 for (de, me) in da.iter_mut().zip(ma) {
@@ -450,21 +438,10 @@ fn seg_seg_dist(a0: &Point2<f64>, a1: &Point2<f64>, b0: &Point2<f64>, b1: &Point
     if ((d1 > 0.0) != (d2 > 0.0)) && ((d3 > 0.0) != (d4 > 0.0)) {
         return 0.0;
     }
-    pt_seg(a0, b0, b1)
-        .min(pt_seg(a1, b0, b1))
-        .min(pt_seg(b0, a0, a1))
-        .min(pt_seg(b1, a0, a1))
-}
-
-fn pt_seg(p: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>) -> f64 {
-    let ab = b - a;
-    let l2 = ab.norm_squared();
-    let t = if l2 < 1e-30 {
-        0.0
-    } else {
-        ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
-    };
-    (p - (a + ab * t)).norm()
+    segment_distance(a0, b0, b1)
+        .min(segment_distance(a1, b0, b1))
+        .min(segment_distance(b0, a0, a1))
+        .min(segment_distance(b1, a0, a1))
 }
 
 /// Per-surface plane fits (first pass: bounding planes need every surface's built plane).
@@ -748,7 +725,7 @@ fn polygon_distance(rings: &[Vec<Point2<f64>>], p: &Point2<f64>) -> f64 {
     rings
         .iter()
         .flat_map(|r| (0..r.len()).map(move |k| (r[k], r[(k + 1) % r.len()])))
-        .map(|(a, b)| pt_seg(p, &a, &b))
+        .map(|(a, b)| segment_distance(p, &a, &b))
         .fold(f64::INFINITY, f64::min)
 }
 
@@ -829,7 +806,7 @@ impl EndContext<'_> {
         idx.iter()
             .filter_map(|&k| self.cloud.positions.get(k as usize))
             .filter(|p| fit.plane.signed_distance(p).abs() <= tol)
-            .filter(|p| point_segment_distance(p, &line[0], &line[1]) <= BOUND_REACH)
+            .filter(|p| segment_distance(p, &line[0], &line[1]) <= BOUND_REACH)
             .take(BOUND_POINTS)
             .count()
             >= BOUND_POINTS

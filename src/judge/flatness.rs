@@ -83,14 +83,7 @@ pub fn boundary_distance(rings: &[Vec<Point2<f64>>], q: &Point2<f64>) -> f64 {
             let Some(b) = r.get((i + 1) % r.len()) else {
                 continue;
             };
-            let ab = b - a;
-            let len2 = ab.norm_squared();
-            let t = if len2 > 0.0 {
-                ((q - a).dot(&ab) / len2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            best = best.min((a + ab * t - q).norm());
+            best = best.min(crate::geom::segment_distance(q, a, b));
         }
     }
     best
