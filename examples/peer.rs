@@ -221,6 +221,7 @@ fn run_icp(src_path: &Path, tgt_path: &Path, truth: Option<PathBuf>) -> Res<()> 
     let r = icp(
         &src,
         &src_normals,
+        &[],
         &target,
         &tree,
         Isometry3::identity(),

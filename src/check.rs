@@ -385,6 +385,7 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
     let target = crate::register::sample_surfaces(&design.surfaces, 0.02);
     let ropts = crate::register::RegisterOptions {
         scan_path: opts.scan.clone(),
+        facing_cell: (2.0 * opts.voxel).max(0.03),
         ..Default::default()
     };
     let reg = crate::register::register(&cloud, &target, &ropts)?;

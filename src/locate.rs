@@ -13,8 +13,8 @@
 use crate::cloud::PointCloud;
 use crate::design::Surface;
 use crate::geom::{Point3, Vector3};
+use crate::occupancy::{quantise, Occupancy};
 use rayon::prelude::*;
-use std::collections::HashMap;
 
 /// Parameters of [`locate_elements`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,67 +52,6 @@ pub struct ElementShift {
     pub support_at_design: f64,
     /// Share seen at the shifted position.
     pub support_shifted: f64,
-}
-
-/// A sparse occupancy grid of the cloud: per cell, the distinct directions of its points'
-/// normals (sign-folded: PCA normals have none), so a sample counts only on a parallel face.
-struct Occupancy {
-    cell: f64,
-    cells: HashMap<[i64; 3], Vec<[i8; 3]>>,
-}
-
-impl Occupancy {
-    fn new(cloud: &PointCloud, cell: f64) -> Self {
-        let mut cells: HashMap<[i64; 3], Vec<[i8; 3]>> = HashMap::new();
-        let have_normals = cloud.normals.len() == cloud.len();
-        for (i, p) in cloud.positions.iter().enumerate() {
-            let q = if have_normals {
-                quantise(&cloud.normals[i])
-            } else {
-                [0, 0, 0]
-            };
-            let list = cells.entry(key(p, cell)).or_default();
-            if list.len() < 6 && !list.iter().any(|o| folded_cos(o, &q) > 0.97) {
-                list.push(q);
-            }
-        }
-        Occupancy { cell, cells }
-    }
-
-    fn hit(&self, p: &Point3<f64>, n: &[i8; 3]) -> bool {
-        self.cells.get(&key(p, self.cell)).is_some_and(|list| {
-            list.iter()
-                .any(|o| *o == [0, 0, 0] || folded_cos(o, n) >= 0.9)
-        })
-    }
-}
-
-fn key(p: &Point3<f64>, cell: f64) -> [i64; 3] {
-    [
-        (p.x / cell).floor() as i64,
-        (p.y / cell).floor() as i64,
-        (p.z / cell).floor() as i64,
-    ]
-}
-
-fn quantise(n: &Vector3<f64>) -> [i8; 3] {
-    let l = n.norm();
-    if l.is_nan() || l <= 0.0 {
-        return [0, 0, 0];
-    }
-    let m = n / l * 127.0;
-    [m.x.round() as i8, m.y.round() as i8, m.z.round() as i8]
-}
-
-/// |cos| of the angle between two quantised directions.
-fn folded_cos(a: &[i8; 3], b: &[i8; 3]) -> f64 {
-    let d: i32 = (0..3).map(|k| a[k] as i32 * b[k] as i32).sum();
-    let na: i32 = a.iter().map(|&x| x as i32 * x as i32).sum();
-    let nb: i32 = b.iter().map(|&x| x as i32 * x as i32).sum();
-    if na == 0 || nb == 0 {
-        return 0.0;
-    }
-    (d as f64).abs() / ((na as f64) * (nb as f64)).sqrt()
 }
 
 /// Samples of one element's surfaces: positions and quantised normals.

@@ -534,9 +534,9 @@ fn candidates(
     for (ri, r) in regions.iter().enumerate() {
         let rn = r.plane.normal.into_inner();
         let sign = if opts.oriented_normals {
-            oriented_sign(cloud, r)
+            oriented_sign(cloud, r).or(r.facing)
         } else {
-            None
+            r.facing
         };
         for (si, f) in feet.iter().enumerate() {
             let sn = f.s.frame.normal.into_inner();

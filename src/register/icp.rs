@@ -81,19 +81,38 @@ pub struct Gate {
     pub angle_deg: f64,
 }
 
+/// True when a design normal `nq` and a source normal `n` agree within `cos_min`: in sign too
+/// when the source's sign is known (`signed`: it points to the open side, as design normals
+/// point out of their element).
+pub fn normals_agree(nq: &Vector3<f64>, n: &Vector3<f64>, signed: bool, cos_min: f64) -> bool {
+    let c = nq.dot(n);
+    if signed {
+        c >= cos_min
+    } else {
+        c.abs() >= cos_min
+    }
+}
+
+/// Whether source point `i`'s normal sign is known (`signed` empty: none is).
+fn is_signed(signed: &[bool], i: usize) -> bool {
+    signed.get(i).copied().unwrap_or(false)
+}
+
 /// Pairs `x` (already transformed) with the nearest target sample within `radius` whose normal
-/// agrees with `n` (transformed source normal) within `cos_min`; returns (residual, target idx).
+/// agrees with `n` (transformed source normal; see [`normals_agree`]) within `cos_min`;
+/// returns (residual, target idx).
 pub fn correspond(
     tree: &Knn,
     target: &Target,
     x: &Point3<f64>,
     n: &Vector3<f64>,
+    signed: bool,
     radius: f64,
     cos_min: f64,
 ) -> Option<(f64, usize)> {
     let (j, _) = tree.nearest_within(x, radius)?;
     let (q, nq) = (target.points.get(j)?, target.normals.get(j)?);
-    if nq.dot(n).abs() < cos_min {
+    if !normals_agree(nq, n, signed, cos_min) {
         return None;
     }
     Some(((x - q).dot(nq), j))
@@ -119,10 +138,12 @@ fn tukey(r: f64, c: f64) -> f64 {
     }
 }
 
-/// Runs robust point-to-plane ICP of `src` (with unit normals) onto `target` from `init`.
+/// Runs robust point-to-plane ICP of `src` (with unit normals, of known sign where `signed`
+/// says so; an empty `signed` means none) onto `target` from `init`.
 pub fn icp(
     src: &[Point3<f64>],
     src_normals: &[Vector3<f64>],
+    signed: &[bool],
     target: &Target,
     tree: &Knn,
     init: Isometry3<f64>,
@@ -149,14 +170,15 @@ pub fn icp(
         let found: Vec<(Option<Pair>, usize)> = xs
             .par_iter()
             .zip(hints.par_iter())
-            .map(|((x, n), &hint)| {
+            .enumerate()
+            .map(|(i, ((x, n), &hint))| {
                 let radius = scale + p.search_slack;
                 let Some((j, _)) = tree.nearest_within_hint(x, radius, hint) else {
                     return (None, hint);
                 };
                 let pair = (|| {
                     let (q, nq) = (target.points.get(j)?, target.normals.get(j)?);
-                    if nq.dot(n).abs() < cos_min {
+                    if !normals_agree(nq, n, is_signed(signed, i), cos_min) {
                         return None;
                     }
                     Some((*x, nq.into_inner(), (x - q).dot(nq)))
@@ -232,6 +254,7 @@ pub fn icp(
 pub fn inlier_stats(
     src: &[Point3<f64>],
     src_normals: &[Vector3<f64>],
+    signed: &[bool],
     target: &Target,
     tree: &Knn,
     t: &Isometry3<f64>,
@@ -245,12 +268,14 @@ pub fn inlier_stats(
     let res: Vec<Option<f64>> = src
         .par_iter()
         .zip(src_normals.par_iter())
-        .map(|(s, n)| {
+        .enumerate()
+        .map(|(i, (s, n))| {
             let (r, _) = correspond(
                 tree,
                 target,
                 &(t * s),
                 &(t.rotation * n),
+                is_signed(signed, i),
                 dist + slack,
                 cos_min,
             )?;

@@ -17,6 +17,7 @@ pub use target::{sample_surfaces, Target};
 use crate::clean::{normals::estimate_normals, Knn};
 use crate::cloud::PointCloud;
 use crate::geom::{iso_to_rows, Isometry3, Point3, Translation3, Vector3};
+use crate::occupancy::Occupancy;
 use crate::{Error, Result};
 use icp::{correspond, icp, inlier_stats, Gate, IcpParams};
 use serde::{Serialize, Serializer};
@@ -43,6 +44,9 @@ pub struct RegisterOptions {
     pub offsets_per_axis: usize,
     /// Neighbours for normals when the scan has none.
     pub normal_k: usize,
+    /// Cell of the occupancy grid that finds each point's open side, m (about twice the
+    /// point spacing, so that a sheet behind a point is never missed between its points).
+    pub facing_cell: f64,
 }
 
 impl Default for RegisterOptions {
@@ -60,6 +64,7 @@ impl Default for RegisterOptions {
             offset_bin: 0.01,
             offsets_per_axis: 2,
             normal_k: 16,
+            facing_cell: 0.04,
         }
     }
 }
@@ -129,21 +134,29 @@ pub fn register(
     } else {
         estimate_normals(&scan.positions, opts.normal_k).normals
     };
-    let pick = |idx: &[usize]| -> (Vec<Point3<f64>>, Vec<Vector3<f64>>) {
-        (
-            idx.iter().map(|&i| scan.positions[i]).collect(),
-            idx.iter().map(|&i| normals[i]).collect(),
-        )
+    // A thin slab's ceiling below and floor above are parallel and a thickness apart: without
+    // the sign of the normal the ceiling pairs with the design's floor above it. Where the
+    // scan shows which side of a point is open, its normal points there (as design normals do).
+    let occ = Occupancy::of_points(&scan.positions, &normals, opts.facing_cell);
+    let pick = |idx: &[usize]| -> Samples {
+        let mut out = Samples::default();
+        for &i in idx {
+            let (p, n) = (scan.positions[i], normals[i]);
+            let side = occ.open_side(std::slice::from_ref(&p), &n, FACING_REACH);
+            out.p.push(p);
+            out.n.push(n * side.unwrap_or(1.0));
+            out.signed.push(side.is_some());
+        }
+        out
     };
-    let (fine_p, fine_n) = pick(&stride(scan.len(), opts.icp_points.max(10)));
-    let (coarse_p, coarse_n) = pick(&stride(scan.len(), opts.coarse_points.max(10)));
+    let fine = pick(&stride(scan.len(), opts.icp_points.max(10)));
+    let coarse = pick(&stride(scan.len(), opts.coarse_points.max(10)));
     let tree = Knn::new(&target.points);
 
-    let (candidates, tried) =
-        coarse_search(&fine_p, &fine_n, &coarse_p, &coarse_n, target, &tree, opts);
+    let (candidates, tried) = coarse_search(&fine, &coarse, target, &tree, opts);
     // Near-symmetric plans leave several coarse candidates close; a fine fit of each (on a
     // smaller subsample) separates them by how many points land within a centimetre.
-    let (mid_p, mid_n) = pick(&stride(scan.len(), opts.icp_points.clamp(10, 20_000)));
+    let mid = pick(&stride(scan.len(), opts.icp_points.clamp(10, 20_000)));
     let tight_gate = Gate {
         dist: 0.01,
         slack: opts.fine.search_slack,
@@ -155,9 +168,9 @@ pub fn register(
     // reveals, strips — where the design has them.
     let mut best: Option<((usize, f64), Isometry3<f64>)> = None;
     for init in candidates.iter().take(3) {
-        let t = settle(&mid_p, &mid_n, target, &tree, *init, opts);
-        let (fit, _) = inlier_stats(&mid_p, &mid_n, target, &tree, &t, &tight_gate);
-        let support = surface_support(&mid_p, &mid_n, target, &tree, &t, &tight_gate);
+        let t = settle(&mid, target, &tree, *init, opts);
+        let (fit, _) = inlier_stats(&mid.p, &mid.n, &mid.signed, target, &tree, &t, &tight_gate);
+        let support = surface_support(&mid, target, &tree, &t, &tight_gate);
         let key = (support, fit);
         if best
             .as_ref()
@@ -168,8 +181,9 @@ pub fn register(
     }
     let start = best.map_or_else(Isometry3::identity, |b| b.1);
     let fine = icp(
-        &fine_p,
-        &fine_n,
+        &fine.p,
+        &fine.n,
+        &fine.signed,
         target,
         &tree,
         start,
@@ -179,6 +193,7 @@ pub fn register(
     let (fitness, rmse) = inlier_stats(
         &scan.positions,
         &normals,
+        &[],
         target,
         &tree,
         &fine.transform,
@@ -206,19 +221,29 @@ pub fn register(
     })
 }
 
+/// Scan points used by one registration step, with normals and whether each normal's sign is
+/// known (then it points to the open side).
+#[derive(Default)]
+struct Samples {
+    p: Vec<Point3<f64>>,
+    n: Vec<Vector3<f64>>,
+    signed: Vec<bool>,
+}
+
+/// Thickest element whose far face tells a point's open side, m.
+const FACING_REACH: f64 = 0.6;
+
 /// Tries every yaw × translation hypothesis with a short wide ICP on a small subsample and
 /// returns the best by (inlier fraction, then lower rmse), with the number tried.
 fn coarse_search(
-    hist_p: &[Point3<f64>],
-    hist_n: &[Vector3<f64>],
-    cp: &[Point3<f64>],
-    cn: &[Vector3<f64>],
+    hist: &Samples,
+    cs: &Samples,
     target: &Target,
     tree: &Knn,
     opts: &RegisterOptions,
 ) -> (Vec<Isometry3<f64>>, usize) {
-    let level = coarse::level_rotation(hist_n);
-    let lev_n: Vec<Vector3<f64>> = hist_n.iter().map(|n| level * n).collect();
+    let level = coarse::level_rotation(&hist.n);
+    let lev_n: Vec<Vector3<f64>> = hist.n.iter().map(|n| level * n).collect();
     let wide = IcpParams {
         max_iterations: 15,
         scale_start: 0.4,
@@ -236,8 +261,8 @@ fn coarse_search(
     let mut tried = 0;
     for theta in coarse::yaw_candidates(&lev_n, target) {
         let rot = coarse::yaw(theta) * level;
-        let rp: Vec<Point3<f64>> = hist_p.iter().map(|p| rot * p).collect();
-        let rn: Vec<Vector3<f64>> = hist_n.iter().map(|n| rot * n).collect();
+        let rp: Vec<Point3<f64>> = hist.p.iter().map(|p| rot * p).collect();
+        let rn: Vec<Vector3<f64>> = hist.n.iter().map(|n| rot * n).collect();
         let k = opts.offsets_per_axis.max(1);
         // Plane-offset candidates along one axis; no peak means no shift along it.
         let offsets = |axis: Vector3<f64>, keep: usize| {
@@ -256,8 +281,9 @@ fn coarse_search(
         for &x in &dx {
             for &y in &dy {
                 let init = Isometry3::from_parts(Translation3::new(x, y, dz[0]), rot);
-                let r = icp(cp, cn, target, tree, init, &wide);
-                let (fit, rmse) = inlier_stats(cp, cn, target, tree, &r.transform, &gate);
+                let r = icp(&cs.p, &cs.n, &cs.signed, target, tree, init, &wide);
+                let (fit, rmse) =
+                    inlier_stats(&cs.p, &cs.n, &cs.signed, target, tree, &r.transform, &gate);
                 tried += 1;
                 scored.push((fit, rmse, r.transform));
             }
@@ -281,8 +307,7 @@ fn coarse_search(
 
 /// Number of design surfaces that at least three scan points land on within `gate`.
 fn surface_support(
-    p: &[Point3<f64>],
-    n: &[Vector3<f64>],
+    s: &Samples,
     target: &Target,
     tree: &Knn,
     t: &Isometry3<f64>,
@@ -290,13 +315,14 @@ fn surface_support(
 ) -> usize {
     let cos_min = gate.angle_deg.to_radians().cos();
     let mut hits: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
-    for (s, sn) in p.iter().zip(n) {
-        let x = t * s;
+    for ((p, sn), &signed) in s.p.iter().zip(&s.n).zip(&s.signed) {
+        let x = t * p;
         if let Some((r, j)) = correspond(
             tree,
             target,
             &x,
             &(t.rotation * sn),
+            signed,
             gate.dist + gate.slack,
             cos_min,
         ) {
@@ -308,6 +334,55 @@ fn surface_support(
         }
     }
     hits.values().filter(|&&c| c >= 3).count()
+}
+
+/// Fewest ground-floor samples that fix the vertical mode on their own.
+const GROUND_SAMPLES: usize = 50;
+
+/// The ground floor's upward design faces as a plan grid of their heights: the upward faces
+/// within 30 cm of the level below which 5 % of all upward-facing design samples lie (so a
+/// stray footing face cannot set it).
+struct Ground {
+    cell: f64,
+    z: std::collections::HashMap<(i64, i64), f64>,
+}
+
+impl Ground {
+    fn of(target: &Target) -> Option<Ground> {
+        const CELL: f64 = 0.1;
+        let up: Vec<&Point3<f64>> = target
+            .points
+            .iter()
+            .zip(&target.normals)
+            .filter(|(_, n)| n.z > 0.95)
+            .map(|(p, _)| p)
+            .collect();
+        let mut z: Vec<f64> = up.iter().map(|p| p.z).collect();
+        if z.is_empty() {
+            return None;
+        }
+        let k = z.len() / 20;
+        let (_, low, _) = z.select_nth_unstable_by(k, f64::total_cmp);
+        let top = *low + 0.3;
+        let mut grid = std::collections::HashMap::new();
+        for p in up.into_iter().filter(|p| p.z <= top) {
+            let c = grid.entry(Self::key(p, CELL)).or_insert(p.z);
+            *c = c.min(p.z);
+        }
+        Some(Ground {
+            cell: CELL,
+            z: grid,
+        })
+    }
+
+    fn key(p: &Point3<f64>, cell: f64) -> (i64, i64) {
+        ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64)
+    }
+
+    /// Design height of the ground floor under `p`, if any.
+    fn level(&self, p: &Point3<f64>) -> Option<f64> {
+        self.z.get(&Self::key(p, self.cell)).copied()
+    }
 }
 
 /// ICP settings for the last, tight stage: the scale starts at a few centimetres and only
@@ -329,8 +404,7 @@ fn tight_params(fine: &IcpParams) -> IcpParams {
 /// normals face that axis then form two peaks; moving onto the larger one and refitting with a
 /// tight scale aligns the scan on the faces that did not move.
 fn settle(
-    p: &[Point3<f64>],
-    n: &[Vector3<f64>],
+    s: &Samples,
     target: &Target,
     tree: &Knn,
     init: Isometry3<f64>,
@@ -338,15 +412,36 @@ fn settle(
 ) -> Isometry3<f64> {
     const RANGE: f64 = 0.15;
     const BIN: f64 = 0.005;
-    let t = icp(p, n, target, tree, init, &opts.fine).transform;
+    let t = icp(&s.p, &s.n, &s.signed, target, tree, init, &opts.fine).transform;
     let cos_min = opts.fine.max_normal_angle_deg.to_radians().cos();
+    // The ground floor may sit a whole storey's growth below the floors that won the fine fit.
+    const GROUND_RANGE: f64 = 0.4;
     let nb = (2.0 * RANGE / BIN) as usize;
+    let ng = (2.0 * GROUND_RANGE / BIN) as usize;
+    let ground = Ground::of(target);
     let mut shift = Vector3::zeros();
     for axis in [Vector3::x(), Vector3::y(), Vector3::z()] {
         let mut hist = vec![0usize; nb];
-        for (s, sn) in p.iter().zip(n) {
-            let x = t * s;
-            let Some((r, j)) = correspond(tree, target, &x, &(t.rotation * sn), RANGE, cos_min)
+        // Vertically a building is set out from its ground floor: when storeys grew, the
+        // floors above rose with them and may outweigh it, so the vertical mode is read off
+        // the ground floor's faces alone when they were seen.
+        let mut ground_hist = vec![0usize; ng];
+        for ((p, sn), &signed) in s.p.iter().zip(&s.n).zip(&s.signed) {
+            let x = t * p;
+            let nz = (t.rotation * sn).z;
+            // A face known to look down (a slab's underside) is no floor.
+            if axis.z > 0.5 && nz.abs() >= 0.95 && !(signed && nz < 0.0) {
+                // Against the ground floor under the point, not the nearest design face: a
+                // floor that sits 15 cm low is nearer the slab's underside than its top.
+                if let Some(g) = ground.as_ref().and_then(|g| g.level(&x)) {
+                    let d = x.z - g;
+                    if d.abs() < GROUND_RANGE {
+                        ground_hist[(((d + GROUND_RANGE) / BIN) as usize).min(ng - 1)] += 1;
+                    }
+                }
+            }
+            let Some((r, j)) =
+                correspond(tree, target, &x, &(t.rotation * sn), signed, RANGE, cos_min)
             else {
                 continue;
             };
@@ -358,8 +453,16 @@ fn settle(
                 continue;
             }
             let d = r * c.signum();
-            hist[(((d + RANGE) / BIN) as usize).min(nb - 1)] += 1;
+            if d.abs() < RANGE {
+                hist[(((d + RANGE) / BIN) as usize).min(nb - 1)] += 1;
+            }
         }
+        let (hist, range) = if ground_hist.iter().sum::<usize>() >= GROUND_SAMPLES {
+            (ground_hist, GROUND_RANGE)
+        } else {
+            (hist, RANGE)
+        };
+        let nb = hist.len();
         let win = |b: usize| {
             hist[b.saturating_sub(1)..(b + 2).min(nb)]
                 .iter()
@@ -368,13 +471,22 @@ fn settle(
         let Some(peak) = (0..nb).max_by_key(|&b| (win(b), usize::MAX - b.abs_diff(nb / 2))) else {
             continue;
         };
-        let d = -RANGE + (peak as f64 + 0.5) * BIN;
+        let d = -range + (peak as f64 + 0.5) * BIN;
         if d.abs() > 2.0 * BIN {
             shift -= axis * d;
         }
     }
     let moved = Translation3::from(shift) * t;
-    icp(p, n, target, tree, moved, &tight_params(&opts.fine)).transform
+    icp(
+        &s.p,
+        &s.n,
+        &s.signed,
+        target,
+        tree,
+        moved,
+        &tight_params(&opts.fine),
+    )
+    .transform
 }
 
 #[cfg(test)]
@@ -623,6 +735,74 @@ mod tests {
         eprintln!("longer+ground: rot {e_rot:.4}° trans {:.2} mm rmse {:.2} mm fitness {:.3} it {} cand {}", e_t * 1e3, r.rmse_m * 1e3, r.fitness, r.iterations, r.candidates_tried);
         assert!(e_rot <= 0.05, "rotation error {e_rot}°");
         assert!(e_t <= 0.005, "translation error {e_t} m");
+    }
+
+    /// Points on `surfaces` (uniform by area, 3 mm noise along the normal).
+    fn sample_on(surfaces: &[Surface], n: usize, seed: u64) -> Vec<Point3<f64>> {
+        let total: f64 = surfaces.iter().map(|s| s.area).sum();
+        let mut rng = SmallRng::seed_from_u64(seed);
+        let noise = Normal::new(0.0, 0.003).unwrap();
+        let mut pts = Vec::with_capacity(n);
+        for s in surfaces {
+            let [[u0, u1], [v0, v1]] = s.extent;
+            for _ in 0..(s.area / total * n as f64) as usize {
+                let q =
+                    crate::geom::Point2::new(rng.random_range(u0..u1), rng.random_range(v0..v1));
+                pts.push(s.frame.to_3d(&q) + s.frame.normal.into_inner() * noise.sample(&mut rng));
+            }
+        }
+        pts
+    }
+
+    #[test]
+    fn a_taller_ground_storey_leaves_the_scan_on_the_ground_floor() {
+        // Two storeys: the slab between them is seen from below (ceiling) and above (upper
+        // floor). As built the ground storey is 15 cm taller, so the whole slab stands 15 cm
+        // high and its faces outweigh the ground floor. Without normal signs the ceiling pairs
+        // with the design's upper floor 5 cm away and the fit settles between storeys.
+        let slab = |id: &str, z0: f64| {
+            vec![
+                rect(
+                    id,
+                    Point3::new(-0.2, -0.2, z0),
+                    Vector3::new(0.0, 7.4, 0.0),
+                    Vector3::new(5.9, 0.0, 0.0),
+                    -Vector3::z(),
+                ),
+                rect(
+                    id,
+                    Point3::new(-0.2, -0.2, z0 + 0.2),
+                    Vector3::new(5.9, 0.0, 0.0),
+                    Vector3::new(0.0, 7.4, 0.0),
+                    Vector3::z(),
+                ),
+            ]
+        };
+        let mut design_s = design();
+        design_s.extend(slab("s2", 3.0));
+        design_s.push(rect(
+            "s1",
+            Point3::new(-0.2, -0.2, -0.2),
+            Vector3::new(0.0, 7.4, 0.0),
+            Vector3::new(5.9, 0.0, 0.0),
+            -Vector3::z(),
+        ));
+        let mut built: Vec<Surface> = design()
+            .into_iter()
+            .filter(|s| s.id != "outer" || s.frame.normal.z.abs() > 0.5 || s.frame.normal.x < -0.5)
+            .collect();
+        built.extend(slab("s2", 3.15));
+        let g = pose(30.0, 0.0, 0.0, Vector3::new(412_345.6, 5_012_345.7, 87.0));
+        let cloud = cloud_of(&g, &sample_on(&built, 60_000, 5));
+        let target = sample_surfaces(&design_s, 0.02);
+        // 60 k points leave 6 cm between points: the occupancy cell follows the spacing.
+        let opts = RegisterOptions {
+            facing_cell: 0.15,
+            ..Default::default()
+        };
+        let r = register(&cloud, &target, &opts).unwrap();
+        let (e_rot, e_t) = errors(&r, &g);
+        assert!(e_rot < 0.05 && e_t < 0.005, "rot {e_rot}° trans {e_t} m");
     }
 
     #[test]

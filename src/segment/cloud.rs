@@ -8,6 +8,7 @@
 
 use crate::cloud::PointCloud;
 use crate::geom::{Matrix3, Plane, Point3, UnitVector3, Vector3};
+use crate::occupancy::Occupancy;
 use rayon::prelude::*;
 use std::collections::{HashMap, HashSet};
 use std::hash::{BuildHasherDefault, Hasher};
@@ -53,6 +54,9 @@ pub struct Region {
     pub rms: f64,
     /// Estimated area, m²: occupied cells of an in-plane grid of twice the point spacing.
     pub area: f64,
+    /// Which side of `plane` is open space (1: along its normal, -1: against it), when the
+    /// scan shows the element's far face a thickness behind the region; `None` otherwise.
+    pub facing: Option<f64>,
 }
 
 /// Multiply-xorshift hasher for packed cell keys: std's SipHash dominated the neighbour queries.
@@ -448,8 +452,26 @@ pub fn grow_regions(cloud: &PointCloud, opts: &RegionOptions) -> Vec<Region> {
     for (i, r) in regions.iter_mut().enumerate() {
         r.id = i;
     }
+    // The faces of a thin slab or wall are parallel planes a thickness apart: their normals'
+    // signs are what tells the ceiling below a slab from the floor above it.
+    let occ = Occupancy::new(cloud, (2.0 * spacing).max(0.03));
+    regions.par_iter_mut().for_each(|r| {
+        let step = (r.points.len() / FACING_PROBES).max(1);
+        let probes: Vec<Point3<f64>> = r
+            .points
+            .iter()
+            .step_by(step)
+            .map(|&i| r.plane.project(&cloud.positions[i as usize]))
+            .collect();
+        r.facing = occ.open_side(&probes, &r.plane.normal, FACING_REACH);
+    });
     regions
 }
+
+/// Points of a region probed for its open side.
+const FACING_PROBES: usize = 128;
+/// Thickest element whose far face counts as the sheet behind a region, m.
+const FACING_REACH: f64 = 0.6;
 
 /// Final least-squares plane, orientation, RMS and area of a region's points (sorted, non-empty).
 fn finish_region(cloud: &PointCloud, pts: Vec<u32>, oriented: bool, spacing: f64) -> Region {
@@ -483,6 +505,7 @@ fn finish_region(cloud: &PointCloud, pts: Vec<u32>, oriented: bool, spacing: f64
         centroid,
         rms,
         area,
+        facing: None,
     }
 }
 
@@ -756,6 +779,44 @@ pub(crate) mod tests {
         assert_eq!(r.len(), 1);
         assert!(r[0].plane.normal.z < -0.999);
         assert!((r[0].plane.offset + 1.0).abs() < 0.002);
+    }
+
+    #[test]
+    fn the_faces_of_a_slab_face_away_from_each_other() {
+        // A 20 cm slab seen from below and above, and the floor of the storey below, 3 m
+        // down: the slab's faces know their open side, the lone floor does not.
+        let mut rng = SmallRng::seed_from_u64(9);
+        let mut pts = Vec::new();
+        for z in [0.0, 3.0, 3.2] {
+            rect(
+                &mut rng,
+                [0.0, 0.0, z],
+                [2.0, 2.0, z],
+                0.015,
+                0.002,
+                &mut pts,
+            );
+        }
+        let normals = vec![Vector3::z(); pts.len()];
+        let c = PointCloud {
+            positions: pts,
+            normals,
+            ..Default::default()
+        };
+        let regions = grow_regions(&c, &RegionOptions::default());
+        assert_eq!(regions.len(), 3);
+        for r in &regions {
+            let z = r.centroid.z;
+            let up = r.facing.map(|f| f * r.plane.normal.z);
+            let want = if z > 3.1 {
+                Some(1.0)
+            } else if z > 2.9 {
+                Some(-1.0)
+            } else {
+                None
+            };
+            assert_eq!(up.map(f64::signum), want, "region at z {z}");
+        }
     }
 
     /// Timing on 1 M points (run with `--ignored --nocapture`).

@@ -112,7 +112,8 @@ pub struct RoomBox {
 pub struct Building {
     /// The parameters it was made from.
     pub params: BuildingParams,
-    /// Elements in the order c1..c6, b1..b6, w1..w7, s1.
+    /// Elements storey by storey, each in the order c1..c6, b1..b6, w1..w7, s1 (storey 2:
+    /// c7..c12, b7..b12, w8..w14, s2).
     pub elements: Vec<ElementBox>,
     /// Openings whose host wall exists.
     pub openings: Vec<OpeningBox>,
@@ -152,7 +153,10 @@ impl Building {
                 bounds: b,
             })
         };
-        let col = |cx: f64, cy: f64| IBox::from_m([cx - c, cx + c], [cy - c, cy + c], [0.0, h]);
+        let t = p.slab_thickness;
+        let storeys = usize::from(p.storeys.max(1));
+        // Storey k stands on its own slab; its columns start where the slab's top is.
+        let level = |k: usize| k as f64 * (h + t);
         let cols = [
             (gx[0], gy[0]),
             (gx[1], gy[0]),
@@ -161,9 +165,6 @@ impl Building {
             (gx[0], gy[1]),
             (gx[1], gy[1]),
         ];
-        for (i, &(cx, cy)) in cols.iter().enumerate() {
-            push(&format!("c{}", i + 1), ElementKind::Column, col(cx, cy));
-        }
         // Wall runs between column faces: (axis along, grid coordinate across, start, end).
         let runs = [
             (0, gy[0], gx[0] + c, gx[1] - c),
@@ -180,36 +181,34 @@ impl Building {
                 IBox::from_m([across - half, across + half], [s, e], z)
             }
         };
-        for (i, &(a, across, s, e)) in runs.iter().enumerate() {
-            push(
-                &format!("b{}", i + 1),
-                ElementKind::Beam,
-                run_box(a, across, bw, s, e, [hw, h]),
-            );
+        for k in 0..storeys {
+            let z0 = level(k);
+            for (i, &(cx, cy)) in cols.iter().enumerate() {
+                let b = IBox::from_m([cx - c, cx + c], [cy - c, cy + c], [z0, z0 + h]);
+                push(&format!("c{}", i + 1 + 6 * k), ElementKind::Column, b);
+            }
+            for (i, &(a, across, s, e)) in runs.iter().enumerate() {
+                let b = run_box(a, across, bw, s, e, [z0 + hw, z0 + h]);
+                push(&format!("b{}", i + 1 + 6 * k), ElementKind::Beam, b);
+            }
+            for (i, &(a, across, s, e)) in runs.iter().enumerate() {
+                let b = run_box(a, across, te, s, e, [z0, z0 + hw]);
+                push(&format!("w{}", i + 1 + 7 * k), ElementKind::Wall, b);
+            }
+            let b = run_box(0, gy[1], tp, gx[0] + c, gx[1] - c, [z0, z0 + hw]);
+            push(&format!("w{}", 7 + 7 * k), ElementKind::Wall, b);
+            let b = IBox::from_m([0.0, x], [0.0, y], [z0 - t, z0]);
+            push(&format!("s{}", k + 1), ElementKind::Slab, b);
         }
-        for (i, &(a, across, s, e)) in runs.iter().enumerate() {
-            push(
-                &format!("w{}", i + 1),
-                ElementKind::Wall,
-                run_box(a, across, te, s, e, [0.0, hw]),
-            );
-        }
-        push(
-            "w7",
-            ElementKind::Wall,
-            run_box(0, gy[1], tp, gx[0] + c, gx[1] - c, [0.0, hw]),
-        );
-        push(
-            "s1",
-            ElementKind::Slab,
-            IBox::from_m([0.0, x], [0.0, y], [-p.slab_thickness, 0.0]),
-        );
 
-        let openings = p
-            .openings
-            .iter()
-            .filter_map(|o| {
-                let host = elements.iter().position(|e| e.name == o.wall)?;
+        // Upper storeys repeat the ground storey's openings in their own walls (`w8` is the
+        // `w1` of storey 2), with the storey number appended to the id (`d1_2`).
+        let openings = (0..storeys)
+            .flat_map(|k| p.openings.iter().map(move |o| (k, o)))
+            .filter_map(|(k, o)| {
+                let n: usize = o.wall.strip_prefix('w')?.parse().ok()?;
+                let wall = format!("w{}", n + 7 * k);
+                let host = elements.iter().position(|e| e.name == wall)?;
                 let w = elements[host].bounds;
                 let along = if w.max[0] - w.min[0] >= w.max[1] - w.min[1] {
                     0
@@ -221,32 +220,39 @@ impl Building {
                 b.max[along] = b.min[along] + to_um(o.width);
                 b.min[2] = w.min[2] + to_um(o.sill);
                 b.max[2] = b.min[2] + to_um(o.height);
+                let id = if k == 0 {
+                    o.id.clone()
+                } else {
+                    format!("{}_{}", o.id, k + 1)
+                };
                 Some(OpeningBox {
-                    id: o.id.clone(),
+                    id,
                     host,
                     bounds: b,
                 })
             })
             .collect();
 
-        let rooms = vec![
-            RoomBox {
-                name: "z_in_1".into(),
-                bounds: IBox::from_m([g + te, x - g - te], [g + te, ym - tp], [0.0, h]),
-            },
-            RoomBox {
-                name: "z_in_2".into(),
-                bounds: IBox::from_m([g + te, x - g - te], [ym + tp, y - g - te], [0.0, h]),
-            },
-        ];
+        let rooms = (0..storeys)
+            .flat_map(|k| {
+                let z = [level(k), level(k) + h];
+                [
+                    RoomBox {
+                        name: format!("z_in_{}", 2 * k + 1),
+                        bounds: IBox::from_m([g + te, x - g - te], [g + te, ym - tp], z),
+                    },
+                    RoomBox {
+                        name: format!("z_in_{}", 2 * k + 2),
+                        bounds: IBox::from_m([g + te, x - g - te], [ym + tp, y - g - te], z),
+                    },
+                ]
+            })
+            .collect();
+        let top = level(storeys - 1) + h;
         // The exterior walls' outer faces bound the envelope: their faces, recessed 5 cm behind
         // the columns, must test as exterior.
-        let envelope = IBox::from_m(
-            [g - te, x - g + te],
-            [g - te, y - g + te],
-            [-p.slab_thickness, h],
-        );
-        let outline = IBox::from_m([0.0, x], [0.0, y], [-p.slab_thickness, h]);
+        let envelope = IBox::from_m([g - te, x - g + te], [g - te, y - g + te], [-t, top]);
+        let outline = IBox::from_m([0.0, x], [0.0, y], [-t, top]);
         Building {
             params: p.clone(),
             elements,

@@ -45,8 +45,15 @@ pub struct BuildingParams {
     pub beam_width: f64,
     /// Floor slab thickness (below z = 0), m.
     pub slab_thickness: f64,
-    /// Doors and windows.
+    /// Doors and windows (of the ground storey; every upper storey repeats them).
     pub openings: Vec<OpeningParams>,
+    /// Storeys stacked one on the other, each on its own floor slab (1 for the thesis).
+    #[serde(default = "one")]
+    pub storeys: u8,
+}
+
+fn one() -> u8 {
+    1
 }
 
 fn opening(id: &str, wall: &str, offset: f64, width: f64, sill: f64, height: f64) -> OpeningParams {
@@ -88,6 +95,7 @@ impl BuildingParams {
                 opening("win3", "w4", 1.00, 1.20, 0.90, 1.20),
                 opening("d2", "w7", 0.60, 0.80, 0.0, 2.10),
             ],
+            storeys: 1,
         }
     }
 
@@ -124,7 +132,14 @@ impl BuildingParams {
                 opening("win3", "w4", 0.90, 1.00, 0.90, 1.20),
                 opening("d2", "w7", 3.00, 0.90, 0.0, 2.10),
             ],
+            storeys: 1,
         }
+    }
+
+    /// The same plan with `n` storeys (each storey's floor slab sits on the columns below).
+    pub fn with_storeys(mut self, n: u8) -> Self {
+        self.storeys = n.max(1);
+        self
     }
 
     /// The as-built variant `k` of any plan, with the changes of [`BuildingParams::thesis_variant`].

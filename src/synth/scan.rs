@@ -96,15 +96,16 @@ pub struct SampledScan {
     pub stations: Vec<Point3<f64>>,
 }
 
-/// Default stations: one per room at 1.5 m near its centre, six outside about 6 m from the
+/// Default stations: one per room at 1.5 m above its floor near its centre, six outside about 6 m from the
 /// building at 1.6 m.
 pub fn default_stations(b: &Building) -> Vec<Point3<f64>> {
     let mut out: Vec<Point3<f64>> = b
         .rooms
         .iter()
         .map(|r| {
-            let c = r.bounds.aabb().center();
-            Point3::new(c.x - 0.4, c.y + 0.3, 1.5)
+            let a = r.bounds.aabb();
+            let c = a.center();
+            Point3::new(c.x - 0.4, c.y + 0.3, a.min.z + 1.5)
         })
         .collect();
     let env = b.outline.aabb();

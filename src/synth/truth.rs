@@ -620,6 +620,25 @@ fn summarize(surfaces: &[TruthSurface]) -> TruthSummary {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::synth::BuildingParams;
+
+    #[test]
+    fn two_storeys_stack_into_a_sound_building() {
+        let p = BuildingParams::thesis().with_storeys(2);
+        let b = Building::new(&p);
+        assert!(b.problems().is_empty(), "{:?}", b.problems());
+        assert_eq!(b.elements.len(), 40);
+        assert_eq!(b.rooms.len(), 4);
+        assert_eq!(b.openings.len(), 10);
+        // The upper slab sits on the columns below; the upper columns on it.
+        let z = |name: &str| b.elements[b.element_index(name).unwrap()].bounds;
+        assert_eq!(z("s2").min[2], z("c1").max[2]);
+        assert_eq!(z("c7").min[2], z("s2").max[2]);
+        // A taller ground storey raises the whole storey above it; the truth still pairs
+        // every design surface with its built counterpart.
+        let t = Truth::new("x2_3", &b, &Building::new(&p.variant(3)));
+        assert!(t.surfaces.iter().all(|s| s.built_id.is_some()));
+    }
 
     #[test]
     fn foul_counts_each_limit() {
