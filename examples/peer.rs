@@ -14,13 +14,13 @@
 //! (`decode` and `voxel` time the whole read).
 
 use plumb::clean::knn::Knn;
-use plumb::clean::normals::estimate_normals;
+use plumb::clean::normals::estimate_normals_with;
 use plumb::clean::outliers::remove_statistical_outliers;
 use plumb::clean::voxel::VoxelGrid;
 use plumb::cloud::{PointChunk, PointCloud};
 use plumb::geom::{Isometry3, Point3, UnitVector3, Vector3};
 use plumb::read::{open_scan, read_all_points, Scan};
-use plumb::register::icp::{icp, IcpParams};
+use plumb::register::icp::{icp_multires, IcpParams};
 use plumb::register::target::Target;
 use plumb::synth::files::{write_case, ScanKind};
 use plumb::synth::{sample_scan, thesis_case, Pose, ScanOptions};
@@ -206,8 +206,9 @@ fn run_icp(src_path: &Path, tgt_path: &Path, truth: Option<PathBuf>) -> Res<()> 
     let src = read_all_points(src_path)?.positions;
     let tgt = read_all_points(tgt_path)?.positions;
     let t = Instant::now();
-    let src_normals = estimate_normals(&src, 16).normals;
-    let tgt_normals = estimate_normals(&tgt, 16).normals;
+    // Point-to-plane needs the target's normals only (as Open3D computes them).
+    let tree = Knn::new(&tgt);
+    let tgt_normals = estimate_normals_with(&tree, &tgt, 16).normals;
     let target = Target {
         normals: tgt_normals
             .iter()
@@ -216,16 +217,22 @@ fn run_icp(src_path: &Path, tgt_path: &Path, truth: Option<PathBuf>) -> Res<()> 
         surface: vec![0; tgt.len()],
         points: tgt,
     };
-    let tree = Knn::new(&target.points);
     let prep = t.elapsed().as_secs_f64();
-    let r = icp(
+    // Coarse levels on ~12 k points: enough to find the surfaces, as the pipeline's fine
+    // stage does with its subsample.
+    let coarse_points = std::env::var("ICP_COARSE_POINTS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(12_000);
+    let r = icp_multires(
         &src,
-        &src_normals,
+        &[],
         &[],
         &target,
         &tree,
         Isometry3::identity(),
         &IcpParams::default(),
+        coarse_points,
     );
     let secs = t.elapsed().as_secs_f64();
     let m = r.transform.to_homogeneous();

@@ -522,6 +522,11 @@ struct Bounds<'a> {
     well_seen: &'a [bool],
 }
 
+/// How far short of a crease its faces' points may stop, in point spacings: segmentation
+/// leaves out the blended-normal band along it, measured 1.0–1.1 neighbourhood radii wide
+/// (radius 2.5 spacings) and straddling the crease, so each face loses up to about 1.4.
+const CREASE_GAP_SPACINGS: f64 = 1.5;
+
 /// Whether a surface's fitted plane rests on points over at least [`WELL_SEEN`] of its polygon
 /// (a floor seen across the room, not a few points of a hidden face).
 fn well_seen(
@@ -860,6 +865,10 @@ impl EndContext<'_> {
                     self.bounds.fits,
                     &seen_near,
                 );
+                // An edge found where the design has a crease stops short of the crease
+                // itself by anything up to the blended band: that one-sided gap is part of
+                // the end's uncertainty (a rectangular distribution over it).
+                let crease_gap = CREASE_GAP_SPACINGS * opts.spacing / 3f64.sqrt();
                 // Positive: the observed edge lies beyond (outward of) the other position.
                 let beyond = |x: f64, of: f64| sign * (x - of);
                 let pick = match (edge, bound, info.flush) {
@@ -869,7 +878,7 @@ impl EndContext<'_> {
                     // where this face ends any more (a moved partition); the points are the
                     // evidence.
                     (Some(x), Some(b), false) if beyond(x.0, b.0) > opts.agree_tol => {
-                        Some((x, EndSource::Edge))
+                        Some(((x.0, x.1.hypot(crease_gap)), EndSource::Edge))
                     }
                     // Short of it or agreeing: the face runs to its neighbour, the rest is shadow.
                     (_, Some(b), false) => Some((b, EndSource::BoundingPlane)),
@@ -882,7 +891,7 @@ impl EndContext<'_> {
                     // design end show where it is.
                     (Some(x), None, false) if !info.bounding.is_empty() => {
                         let short = -beyond(x.0, info.design) > 0.5 * opts.spacing;
-                        (!short).then_some((x, EndSource::Edge))
+                        (!short).then_some(((x.0, x.1.hypot(crease_gap)), EndSource::Edge))
                     }
                     (Some(x), None, false) => {
                         let short = -beyond(x.0, info.design) > opts.agree_tol;
@@ -1330,6 +1339,35 @@ mod tests {
         assert_eq!(w.ends[0][0], EndSource::Edge);
         // The samples start up to one 2 cm step inside the west end.
         assert!((w.built[0].unwrap() - 4.06).abs() < 0.02, "{:?}", w.built);
+    }
+
+    #[test]
+    fn an_edge_at_a_crease_carries_the_crease_gap() {
+        // The same wall, its east end designed against a column strip whose face was never
+        // seen: the end comes from the wall's own points, which stop short of a crease by up
+        // to the blended band, so the length is uncertain by more than the point noise.
+        let (mut s, cloud, mut a) = scene(false, false);
+        let (free, _, _) = scene(false, true);
+        s.extend(free[2..].iter().cloned());
+        a.extend([Vec::new(), Vec::new()]);
+        let opts = MeasureOptions::default();
+        let m = measure_all(&s, &cloud, &a, &opts);
+        let w = m[0].as_ref().unwrap();
+        assert_eq!(w.ends[0], [EndSource::Edge, EndSource::Edge]);
+        let gap = CREASE_GAP_SPACINGS * opts.spacing / 3f64.sqrt();
+        assert!(
+            w.uncertainty[0] >= 2.0 * gap * 2f64.sqrt() * 0.99,
+            "{:?}",
+            w.uncertainty
+        );
+        // The free ends of the same wall without the strips carry no such part.
+        let (s, cloud, a) = scene(false, false);
+        let m = measure_all(&s, &cloud, &a, &opts);
+        assert!(
+            m[0].as_ref().unwrap().uncertainty[0] < 2.0 * gap,
+            "{:?}",
+            m[0].as_ref().unwrap().uncertainty
+        );
     }
 
     #[test]

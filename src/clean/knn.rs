@@ -448,6 +448,11 @@ impl Knn {
     fn visit_up<C: Collect>(&self, node: u32, q: &[f64; 3], best: &mut C) {
         let mut child = node;
         while let Some(&up) = self.parent.get(child as usize) {
+            // Once the ball of the current bound lies strictly inside this subtree's box,
+            // every point outside the subtree is farther: the rest of the climb finds nothing.
+            if self.holds_ball(child, q, best.bound()) {
+                return;
+            }
             if let Some(Kind::Split { left, right, .. }) =
                 self.nodes.get(up as usize).map(|n| n.kind)
             {
@@ -456,6 +461,17 @@ impl Knn {
             }
             child = up;
         }
+    }
+
+    /// True when the ball of squared radius `r2` around `q` lies strictly inside `node`'s box
+    /// (with a relative margin far above the rounding of the distances compared to it).
+    #[inline]
+    fn holds_ball(&self, node: u32, q: &[f64; 3], r2: f64) -> bool {
+        let Some(n) = self.nodes.get(node as usize) else {
+            return false;
+        };
+        let r = r2.sqrt() * (1.0 + 1e-9) + 1e-12;
+        r.is_finite() && (0..3).all(|a| q[a] - r > n.lo[a] && q[a] + r < n.hi[a])
     }
 
     /// Depth-first search below `node`, skipping node `skip` (already scanned).

@@ -59,7 +59,14 @@ pub fn estimate_normals(positions: &[Point3<f64>], k: usize) -> Normals {
     if positions.is_empty() {
         return Normals::default();
     }
-    let tree = Knn::new(positions);
+    estimate_normals_with(&Knn::new(positions), positions, k)
+}
+
+/// [`estimate_normals`] with a tree already built on `positions` (ICP searches the same one).
+pub fn estimate_normals_with(tree: &Knn, positions: &[Point3<f64>], k: usize) -> Normals {
+    if positions.is_empty() {
+        return Normals::default();
+    }
     let centroid =
         positions.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / positions.len() as f64;
     let (normals, curvature) = tree

@@ -139,7 +139,8 @@ fn tukey(r: f64, c: f64) -> f64 {
 }
 
 /// Runs robust point-to-plane ICP of `src` (with unit normals, of known sign where `signed`
-/// says so; an empty `signed` means none) onto `target` from `init`.
+/// says so; an empty `signed` means none) onto `target` from `init`. Without source normals
+/// (`src_normals` shorter than `src`) pairs are not gated by normal agreement.
 pub fn icp(
     src: &[Point3<f64>],
     src_normals: &[Vector3<f64>],
@@ -149,18 +150,36 @@ pub fn icp(
     init: Isometry3<f64>,
     p: &IcpParams,
 ) -> IcpResult {
+    let hints = vec![usize::MAX; src.len()];
+    icp_hinted(src, src_normals, signed, target, tree, init, p, hints).0
+}
+
+/// [`icp`] with each source point's search seeded by a target index (`usize::MAX`: none);
+/// returns the last matches as well, to seed a later run.
+#[allow(clippy::too_many_arguments)]
+fn icp_hinted(
+    src: &[Point3<f64>],
+    src_normals: &[Vector3<f64>],
+    signed: &[bool],
+    target: &Target,
+    tree: &Knn,
+    init: Isometry3<f64>,
+    p: &IcpParams,
+    mut hints: Vec<usize>,
+) -> (IcpResult, Vec<usize>) {
     let cos_min = p.max_normal_angle_deg.to_radians().cos();
     let mut t = init;
     let mut scale = p.scale_start.max(p.scale_floor);
     let mut converged = false;
     let mut it = 0;
-    let mut hints = vec![usize::MAX; src.len()];
+    hints.resize(src.len(), usize::MAX);
+    let mut settled = false;
     while it < p.max_iterations {
         it += 1;
-        let xs: Vec<(Point3<f64>, Vector3<f64>)> = src
+        let xs: Vec<(Point3<f64>, Option<Vector3<f64>>)> = src
             .iter()
-            .zip(src_normals)
-            .map(|(s, n)| (t * s, t.rotation * n))
+            .enumerate()
+            .map(|(i, s)| (t * s, src_normals.get(i).map(|n| t.rotation * n)))
             .collect();
         // The linearisation is about the centroid so that design coordinates far from the
         // origin do not make the rotation columns of the system huge.
@@ -173,12 +192,22 @@ pub fn icp(
             .enumerate()
             .map(|(i, ((x, n), &hint))| {
                 let radius = scale + p.search_slack;
-                let Some((j, _)) = tree.nearest_within_hint(x, radius, hint) else {
+                // After a sub-0.1 mm step the nearest sample changes for a handful of points
+                // at most, and on the same plane, which leaves point-to-plane residuals as
+                // they were: the last match is kept without a search.
+                let kept = settled
+                    .then(|| target.points.get(hint))
+                    .flatten()
+                    .filter(|q| (x - *q).norm_squared() <= radius * radius)
+                    .map(|_| hint);
+                let Some(j) =
+                    kept.or_else(|| tree.nearest_within_hint(x, radius, hint).map(|m| m.0))
+                else {
                     return (None, hint);
                 };
                 let pair = (|| {
                     let (q, nq) = (target.points.get(j)?, target.normals.get(j)?);
-                    if !normals_agree(nq, n, is_signed(signed, i), cos_min) {
+                    if n.is_some_and(|n| !normals_agree(nq, &n, is_signed(signed, i), cos_min)) {
                         return None;
                     }
                     Some((*x, nq.into_inner(), (x - q).dot(nq)))
@@ -239,15 +268,83 @@ pub fn icp(
             converged = true;
             break;
         }
+        settled = w.norm() < SETTLED_ROTATION && tau.norm() < SETTLED_TRANSLATION;
         scale = (scale * p.scale_decay).max(floor).min(scale);
     }
-    IcpResult {
+    let r = IcpResult {
         transform: t,
         iterations: it,
         scale,
         converged,
+    };
+    (r, hints)
+}
+
+/// Steps below these (radians, metres) keep the last matches for the next iteration.
+const SETTLED_ROTATION: f64 = 1e-5;
+const SETTLED_TRANSLATION: f64 = 1e-4;
+
+/// [`icp`] coarse to fine: iterates on about `coarse_points` source points (every n-th) until
+/// it converges, then on four times as many, and so on down to all points, each level starting
+/// from the last one's pose and scale. The wide early iterations only need to find the
+/// surfaces, which a fraction of the points does as well; the last ones, which set the
+/// precision, see every point.
+#[allow(clippy::too_many_arguments)]
+pub fn icp_multires(
+    src: &[Point3<f64>],
+    src_normals: &[Vector3<f64>],
+    signed: &[bool],
+    target: &Target,
+    tree: &Knn,
+    init: Isometry3<f64>,
+    p: &IcpParams,
+    coarse_points: usize,
+) -> IcpResult {
+    let mut stride = (src.len() / coarse_points.max(MULTIRES_MIN_POINTS)).max(1);
+    let mut params = *p;
+    let mut pose = init;
+    let mut iterations = 0;
+    // Each point's search starts from the match of the nearest coarser point in scan order,
+    // which scanners and voxel grids keep spatially coherent.
+    let mut matched: Vec<usize> = Vec::new();
+    let mut prev_stride = stride;
+    loop {
+        let seed = |k: usize| {
+            matched
+                .get(k * stride / prev_stride)
+                .copied()
+                .unwrap_or(usize::MAX)
+        };
+        let r = if stride <= 1 {
+            let hints = (0..src.len()).map(seed).collect();
+            let (r, _) = icp_hinted(src, src_normals, signed, target, tree, pose, &params, hints);
+            r
+        } else {
+            let sub: Vec<Point3<f64>> = src.iter().step_by(stride).copied().collect();
+            let sub_n: Vec<Vector3<f64>> = if src_normals.len() == src.len() {
+                src_normals.iter().step_by(stride).copied().collect()
+            } else {
+                Vec::new()
+            };
+            let sub_s: Vec<bool> = signed.iter().step_by(stride).copied().collect();
+            let hints = (0..sub.len()).map(seed).collect();
+            let (r, m) = icp_hinted(&sub, &sub_n, &sub_s, target, tree, pose, &params, hints);
+            matched = m;
+            r
+        };
+        iterations += r.iterations;
+        if stride <= 1 {
+            return IcpResult { iterations, ..r };
+        }
+        pose = r.transform;
+        params.scale_start = r.scale;
+        prev_stride = stride;
+        stride = (stride / 4).max(1);
     }
 }
+
+/// Fewest points [`icp_multires`] iterates on at its coarsest level.
+const MULTIRES_MIN_POINTS: usize = 5_000;
 
 /// Inlier figures of `t` over `src`: (fraction of points with a pair passing `gate`, rmse of
 /// those pairs' point-to-plane residuals).

@@ -806,6 +806,55 @@ mod tests {
     }
 
     #[test]
+    fn coarse_to_fine_icp_lands_where_plain_icp_does() {
+        // Two scans of the same as-built, one as the target (with PCA normals), one moved by
+        // a small pose: the pyramid's levels must not cost precision.
+        let tgt_pts = as_built_scan(40_000, 31);
+        let normals = estimate_normals(&tgt_pts, 16).normals;
+        let target = Target {
+            normals: normals
+                .iter()
+                .map(|n| crate::geom::UnitVector3::new_normalize(*n))
+                .collect(),
+            surface: vec![0; tgt_pts.len()],
+            points: tgt_pts,
+        };
+        let tree = Knn::new(&target.points);
+        let g = pose(1.5, 0.3, -0.2, Vector3::new(0.05, -0.04, 0.02));
+        let src: Vec<Point3<f64>> = as_built_scan(40_000, 32).iter().map(|p| g * p).collect();
+        let params = IcpParams::default();
+        let plain = icp(
+            &src,
+            &[],
+            &[],
+            &target,
+            &tree,
+            Isometry3::identity(),
+            &params,
+        );
+        let pyramid = icp::icp_multires(
+            &src,
+            &[],
+            &[],
+            &target,
+            &tree,
+            Isometry3::identity(),
+            &params,
+            5_000,
+        );
+        let truth = g.inverse();
+        for r in [&plain, &pyramid] {
+            let rot = (r.transform.rotation * truth.rotation.inverse())
+                .angle()
+                .to_degrees();
+            let tr = (r.transform.translation.vector - truth.translation.vector).norm();
+            assert!(rot < 0.01 && tr < 0.001, "rot {rot}° trans {tr} m");
+        }
+        let d = plain.transform.inverse() * pyramid.transform;
+        assert!(d.translation.vector.norm() < 2e-4 && d.rotation.angle() < 2e-5);
+    }
+
+    #[test]
     fn bad_input_is_an_error() {
         let target = sample_surfaces(&design(), 0.1);
         let empty = PointCloud::default();
