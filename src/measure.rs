@@ -283,6 +283,13 @@ fn end_infos(i: usize, s: &Surface, all: &[Surface]) -> [[EndInfo; 2]; 2] {
             let p0 = s.frame.to_3d(&axis_point(axis, design, lo));
             let p1 = s.frame.to_3d(&axis_point(axis, design, hi));
             let dir = if axis == 0 { s.frame.u } else { s.frame.v };
+            let across_line = |t: &Surface| {
+                let tp = t.frame.plane();
+                t.frame.normal.dot(&dir).abs() > 10f64.to_radians().cos()
+                    && tp.signed_distance(&p0).abs() < PLANE_TOL
+                    && tp.signed_distance(&p1).abs() < PLANE_TOL
+            };
+            let mut seam_elements = Vec::new();
             for (j, t) in all.iter().enumerate() {
                 if j == i {
                     continue;
@@ -297,12 +304,41 @@ fn end_infos(i: usize, s: &Surface, all: &[Surface]) -> [[EndInfo; 2]; 2] {
                     // Coplanar, same side: a seam if t's polygon reaches the end line.
                     if flush_at(s, t, axis, design) {
                         end.flush = true;
+                        seam_elements.push(t.element);
                     }
-                } else if tn.dot(&dir).abs() > 10f64.to_radians().cos()
-                    && tp.signed_distance(&p0).abs() < PLANE_TOL
-                    && tp.signed_distance(&p1).abs() < PLANE_TOL
-                {
+                } else if across_line(t) {
                     end.bounding.push(j);
+                }
+            }
+            // A flush seam (a column under a slab edge, the facade running on) is met at most
+            // by a strip nobody sees; it lies in the plane of the faces of the element across
+            // it (the slab's underside, the floor above), wherever those are seen.
+            if end.flush {
+                for j in 0..all.len() {
+                    if j != i
+                        && seam_elements.contains(&all[j].element)
+                        && across_line(&all[j])
+                        && !end.bounding.contains(&j)
+                    {
+                        end.bounding.push(j);
+                    }
+                }
+            }
+            // A bounding face is often a strip nobody sees (the 5 cm of slab top outside a
+            // recessed wall); its element's coplanar faces (the floor beyond the wall) lie in
+            // the same plane built as designed, and are seen.
+            let direct = end.bounding.clone();
+            for &k in &direct {
+                let b = &all[k];
+                for (j, t) in all.iter().enumerate() {
+                    if j != i
+                        && t.element == b.element
+                        && t.frame.normal.dot(&b.frame.normal) > 0.999
+                        && b.frame.plane().signed_distance(&t.centroid).abs() < PLANE_TOL
+                        && !end.bounding.contains(&j)
+                    {
+                        end.bounding.push(j);
+                    }
                 }
             }
         }
@@ -1262,6 +1298,62 @@ mod tests {
         assert!(EndModel::new(&design).ends[0][1][1].flush);
         assert!(!EndModel::new(&located).ends[0][1][1].flush);
         assert!(EndModel::located(&design, &located).ends[0][1][1].flush);
+    }
+
+    #[test]
+    fn a_flush_seam_is_bounded_by_the_faces_across_it() {
+        // A column face under a flush slab edge: nothing meets the seam, but the slab's
+        // underside (seen inside, far from the facade) lies in the seam's plane.
+        let o = Point3::new(0.0, 0.0, 0.0);
+        let n = Vector3::new(0.0, -1.0, 0.0);
+        let column = rect("c:0", o, n, [0.0, 0.3], [0.0, 3.0]);
+        let mut edge = rect("s:0", o, n, [-2.0, 0.3], [3.0, 3.2]);
+        edge.element = 1;
+        let mut under = rect(
+            "s:1",
+            Point3::new(0.0, 0.0, 3.0),
+            -Vector3::z(),
+            [5.0, 6.0],
+            [5.0, 6.0],
+        );
+        under.element = 1;
+        let top = &EndModel::new(&[column, edge, under]).ends[0][1][1];
+        assert!(top.flush);
+        assert_eq!(top.bounding, vec![2]);
+    }
+
+    #[test]
+    fn an_unseen_bounding_strip_brings_its_coplanar_faces() {
+        // A recessed wall standing on a slab: the slab top meeting its foot is a 5 cm strip,
+        // the floor beyond is another face of the same slab in the same plane.
+        let wall = rect(
+            "w:0",
+            Point3::new(0.05, 0.0, 3.2),
+            -Vector3::x(),
+            [0.0, 4.0],
+            [0.0, 2.6],
+        );
+        let mut strip = rect(
+            "s:3",
+            Point3::new(0.0, 0.0, 3.2),
+            Vector3::z(),
+            [-5.0, 5.0],
+            [-5.0, 5.0],
+        );
+        strip.element = 2;
+        let mut floor = rect(
+            "s:5",
+            Point3::new(0.0, 0.0, 3.2),
+            Vector3::z(),
+            [20.0, 21.0],
+            [20.0, 21.0],
+        );
+        floor.element = 2;
+        let mut other = floor.clone();
+        other.element = 3;
+        let foot = &EndModel::new(&[wall, strip, floor, other]).ends[0][1][0];
+        assert!(!foot.flush);
+        assert_eq!(foot.bounding, vec![1, 2]);
     }
 
     #[test]
