@@ -32,6 +32,10 @@ pub struct CheckOptions {
     pub rules: Rules,
     /// Voxel size for downsampling, metres.
     pub voxel: f64,
+    /// The scan is already in the design's coordinates (both tied to the same survey
+    /// control): the pose is only refined, never searched, so a near-symmetric plan cannot
+    /// be registered turned round.
+    pub scan_in_design_frame: bool,
 }
 
 impl CheckOptions {
@@ -43,6 +47,7 @@ impl CheckOptions {
             zones: None,
             rules: Rules::greek_nok(),
             voxel: 0.02,
+            scan_in_design_frame: false,
         }
     }
 }
@@ -386,6 +391,7 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
     let ropts = crate::register::RegisterOptions {
         scan_path: opts.scan.clone(),
         facing_cell: (2.0 * opts.voxel).max(0.03),
+        search_pose: !opts.scan_in_design_frame,
         ..Default::default()
     };
     let reg = crate::register::register(&cloud, &target, &ropts)?;

@@ -46,6 +46,10 @@ enum Cmd {
         /// Voxel size for downsampling the scan, metres.
         #[arg(long, default_value_t = 0.02)]
         voxel: f64,
+        /// The scan is already in the design's coordinates (same survey control): refine the
+        /// pose only, never search it.
+        #[arg(long)]
+        scan_in_design_frame: bool,
         /// Hide the progress bars.
         #[arg(long)]
         no_progress: bool,
@@ -139,6 +143,7 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             zones,
             rules,
             voxel,
+            scan_in_design_frame,
             no_progress,
             threads,
         } => {
@@ -147,6 +152,7 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             opts.zones = zones;
             opts.rules = resolve_rules(&rules)?;
             opts.voxel = voxel;
+            opts.scan_in_design_frame = scan_in_design_frame;
             let bars = Bars::new(no_progress);
             let mut outcome = check::check(&opts, bars.as_progress())?;
             let t = std::time::Instant::now();

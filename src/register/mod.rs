@@ -47,6 +47,9 @@ pub struct RegisterOptions {
     /// Cell of the occupancy grid that finds each point's open side, m (about twice the
     /// point spacing, so that a sheet behind a point is never missed between its points).
     pub facing_cell: f64,
+    /// Search the pose from scratch (yaw × translation hypotheses); when false the scan is
+    /// taken to be in design coordinates already and the pose is only refined.
+    pub search_pose: bool,
 }
 
 impl Default for RegisterOptions {
@@ -65,6 +68,7 @@ impl Default for RegisterOptions {
             offsets_per_axis: 2,
             normal_k: 16,
             facing_cell: 0.04,
+            search_pose: true,
         }
     }
 }
@@ -153,7 +157,15 @@ pub fn register(
     let coarse = pick(&stride(scan.len(), opts.coarse_points.max(10)));
     let tree = Knn::new(&target.points);
 
-    let (candidates, tried) = coarse_search(&fine, &coarse, target, &tree, opts);
+    let (candidates, tried) = if opts.search_pose {
+        coarse_search(&fine, &coarse, target, &tree, opts)
+    } else {
+        // Local coordinates plus the frame origin are world coordinates, here design ones.
+        (
+            vec![Isometry3::from(Translation3::from(scan.frame.origin))],
+            1,
+        )
+    };
     // Near-symmetric plans leave several coarse candidates close; a fine fit of each (on a
     // smaller subsample) separates them by how many points land within a centimetre.
     let mid = pick(&stride(scan.len(), opts.icp_points.clamp(10, 20_000)));
@@ -803,6 +815,22 @@ mod tests {
         let r = register(&cloud, &target, &opts).unwrap();
         let (e_rot, e_t) = errors(&r, &g);
         assert!(e_rot < 0.05 && e_t < 0.005, "rot {e_rot}° trans {e_t} m");
+    }
+
+    #[test]
+    fn a_scan_in_design_coordinates_is_refined_not_searched() {
+        // Surveyed on the design's control: off by centimetres and a fraction of a degree.
+        let g = pose(0.8, 0.1, -0.1, Vector3::new(0.04, -0.03, 0.01));
+        let cloud = scan_at(&g, 60_000, 41);
+        let target = sample_surfaces(&design(), 0.03);
+        let opts = RegisterOptions {
+            search_pose: false,
+            ..Default::default()
+        };
+        let r = register(&cloud, &target, &opts).unwrap();
+        let (e_rot, e_t) = errors(&r, &g);
+        assert!(e_rot < 0.05 && e_t < 0.005, "rot {e_rot}° trans {e_t} m");
+        assert_eq!(r.candidates_tried, 1);
     }
 
     #[test]
