@@ -33,10 +33,11 @@ impl Default for LocateOptions {
     fn default() -> Self {
         LocateOptions {
             max_horizontal: 0.8,
-            // Vertical moves are left to measurement: an element raised with a taller storey
-            // (columns 15 cm higher, beams on them) is better measured against the design's
-            // levels, where its grown sides show.
-            max_vertical: 0.0,
+            // A storey above one built taller stands raised as a whole: its walls reach where
+            // the design put its beams, and a recessed wall face 1 cm from a beam's design
+            // plane would take the beam's place. Elements that grew (a column 15 cm taller on
+            // an unchanged floor) score the same raised or not, and stay.
+            max_vertical: 0.4,
             min_shift: 0.12,
             samples: 400,
         }
@@ -416,6 +417,30 @@ mod tests {
         let (surfaces, cloud) = column_in_wall(1.0, 1.0);
         let shifts = locate_elements(&surfaces, &cloud, 2, &LocateOptions::default());
         assert_eq!(shifts[0].shift, Vector3::zeros());
+    }
+
+    #[test]
+    fn a_beam_on_a_taller_storey_is_found_raised() {
+        let mesh = box_mesh("b1", [0.0, 0.0, 2.6], [4.0, 0.3, 3.0]);
+        let surfaces = crate::design::surfaces::visible_surfaces(
+            &Design::from_mesh(&mesh),
+            &Default::default(),
+        );
+        let up = Vector3::new(0.0, 0.0, 0.15);
+        let moved = displaced(
+            &surfaces,
+            &[ElementShift {
+                shift: up,
+                support_at_design: 0.0,
+                support_shifted: 0.0,
+            }],
+        );
+        let shifts = locate_elements(&surfaces, &sampled(&moved), 1, &LocateOptions::default());
+        assert!(
+            (shifts[0].shift - up).norm() < 0.03,
+            "found {:?}",
+            shifts[0].shift
+        );
     }
 
     #[test]
