@@ -315,23 +315,17 @@ pub fn icp_multires(
                 .copied()
                 .unwrap_or(usize::MAX)
         };
-        let r = if stride <= 1 {
-            let hints = (0..src.len()).map(seed).collect();
-            let (r, _) = icp_hinted(src, src_normals, signed, target, tree, pose, &params, hints);
-            r
+        // The last level is every point (a stride of 1 copies them: cheap beside the search).
+        let sub: Vec<Point3<f64>> = src.iter().step_by(stride).copied().collect();
+        let sub_n: Vec<Vector3<f64>> = if src_normals.len() == src.len() {
+            src_normals.iter().step_by(stride).copied().collect()
         } else {
-            let sub: Vec<Point3<f64>> = src.iter().step_by(stride).copied().collect();
-            let sub_n: Vec<Vector3<f64>> = if src_normals.len() == src.len() {
-                src_normals.iter().step_by(stride).copied().collect()
-            } else {
-                Vec::new()
-            };
-            let sub_s: Vec<bool> = signed.iter().step_by(stride).copied().collect();
-            let hints = (0..sub.len()).map(seed).collect();
-            let (r, m) = icp_hinted(&sub, &sub_n, &sub_s, target, tree, pose, &params, hints);
-            matched = m;
-            r
+            Vec::new()
         };
+        let sub_s: Vec<bool> = signed.iter().step_by(stride).copied().collect();
+        let hints = (0..sub.len()).map(seed).collect();
+        let (r, m) = icp_hinted(&sub, &sub_n, &sub_s, target, tree, pose, &params, hints);
+        matched = m;
         iterations += r.iterations;
         if stride <= 1 {
             return IcpResult { iterations, ..r };

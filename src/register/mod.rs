@@ -348,6 +348,29 @@ fn surface_support(
     hits.values().filter(|&&c| c >= 3).count()
 }
 
+/// Centre of the fullest three-bin window of a residual histogram over ±`range` (ties to the
+/// middle), or 0 when it lies within two bins of zero: no move.
+fn histogram_mode(hist: &[usize], range: f64) -> f64 {
+    let nb = hist.len();
+    let win = |b: usize| {
+        hist[b.saturating_sub(1)..(b + 2).min(nb)]
+            .iter()
+            .sum::<usize>()
+    };
+    let Some(peak) = (0..nb).max_by_key(|&b| (win(b), usize::MAX - b.abs_diff(nb / 2))) else {
+        return 0.0;
+    };
+    let d = -range + (peak as f64 + 0.5) * SETTLE_BIN;
+    if d.abs() > 2.0 * SETTLE_BIN {
+        d
+    } else {
+        0.0
+    }
+}
+
+/// Bin of the residual histograms of [`settle`], m.
+const SETTLE_BIN: f64 = 0.005;
+
 /// Fewest ground-floor samples that fix the vertical mode on their own.
 const GROUND_SAMPLES: usize = 50;
 
@@ -423,35 +446,48 @@ fn settle(
     opts: &RegisterOptions,
 ) -> Isometry3<f64> {
     const RANGE: f64 = 0.15;
-    const BIN: f64 = 0.005;
+    const BIN: f64 = SETTLE_BIN;
     let t = icp(&s.p, &s.n, &s.signed, target, tree, init, &opts.fine).transform;
     let cos_min = opts.fine.max_normal_angle_deg.to_radians().cos();
     // The ground floor may sit a whole storey's growth below the floors that won the fine fit.
     const GROUND_RANGE: f64 = 0.4;
-    let nb = (2.0 * RANGE / BIN) as usize;
-    let ng = (2.0 * GROUND_RANGE / BIN) as usize;
-    let ground = Ground::of(target);
+    // Vertically a building is set out from its ground floor: when storeys grew, the floors
+    // above rose with them and may outweigh it, so the vertical mode is read off the ground
+    // floor under each point when enough of it was seen: against the floor, not the nearest
+    // design face (a floor 15 cm low is nearer the slab's underside than its top), and never
+    // from a face known to look down.
+    let ground = Ground::of(target).map(|g| {
+        let mut hist = vec![0usize; (2.0 * GROUND_RANGE / BIN) as usize];
+        for ((p, sn), &signed) in s.p.iter().zip(&s.n).zip(&s.signed) {
+            let (x, nz) = (t * p, (t.rotation * sn).z);
+            if nz.abs() < 0.95 || (signed && nz < 0.0) {
+                continue;
+            }
+            if let Some(d) = g
+                .level(&x)
+                .map(|z| x.z - z)
+                .filter(|d| d.abs() < GROUND_RANGE)
+            {
+                let b = (((d + GROUND_RANGE) / BIN) as usize).min(hist.len() - 1);
+                hist[b] += 1;
+            }
+        }
+        hist
+    });
     let mut shift = Vector3::zeros();
     for axis in [Vector3::x(), Vector3::y(), Vector3::z()] {
-        let mut hist = vec![0usize; nb];
-        // Vertically a building is set out from its ground floor: when storeys grew, the
-        // floors above rose with them and may outweigh it, so the vertical mode is read off
-        // the ground floor's faces alone when they were seen.
-        let mut ground_hist = vec![0usize; ng];
+        if axis.z > 0.5 {
+            if let Some(h) = ground
+                .as_ref()
+                .filter(|h| h.iter().sum::<usize>() >= GROUND_SAMPLES)
+            {
+                shift -= axis * histogram_mode(h, GROUND_RANGE);
+                continue;
+            }
+        }
+        let mut hist = vec![0usize; (2.0 * RANGE / BIN) as usize];
         for ((p, sn), &signed) in s.p.iter().zip(&s.n).zip(&s.signed) {
             let x = t * p;
-            let nz = (t.rotation * sn).z;
-            // A face known to look down (a slab's underside) is no floor.
-            if axis.z > 0.5 && nz.abs() >= 0.95 && !(signed && nz < 0.0) {
-                // Against the ground floor under the point, not the nearest design face: a
-                // floor that sits 15 cm low is nearer the slab's underside than its top.
-                if let Some(g) = ground.as_ref().and_then(|g| g.level(&x)) {
-                    let d = x.z - g;
-                    if d.abs() < GROUND_RANGE {
-                        ground_hist[(((d + GROUND_RANGE) / BIN) as usize).min(ng - 1)] += 1;
-                    }
-                }
-            }
             let Some((r, j)) =
                 correspond(tree, target, &x, &(t.rotation * sn), signed, RANGE, cos_min)
             else {
@@ -465,28 +501,10 @@ fn settle(
                 continue;
             }
             let d = r * c.signum();
-            if d.abs() < RANGE {
-                hist[(((d + RANGE) / BIN) as usize).min(nb - 1)] += 1;
-            }
+            let b = (((d + RANGE) / BIN) as usize).min(hist.len() - 1);
+            hist[b] += 1;
         }
-        let (hist, range) = if ground_hist.iter().sum::<usize>() >= GROUND_SAMPLES {
-            (ground_hist, GROUND_RANGE)
-        } else {
-            (hist, RANGE)
-        };
-        let nb = hist.len();
-        let win = |b: usize| {
-            hist[b.saturating_sub(1)..(b + 2).min(nb)]
-                .iter()
-                .sum::<usize>()
-        };
-        let Some(peak) = (0..nb).max_by_key(|&b| (win(b), usize::MAX - b.abs_diff(nb / 2))) else {
-            continue;
-        };
-        let d = -range + (peak as f64 + 0.5) * BIN;
-        if d.abs() > 2.0 * BIN {
-            shift -= axis * d;
-        }
+        shift -= axis * histogram_mode(&hist, RANGE);
     }
     let moved = Translation3::from(shift) * t;
     icp(
