@@ -8,7 +8,9 @@
 //! translation, so plumb first finds each element's rigid translation from all its faces at
 //! once (a column's four faces pin it in plan, which no single face does), then matches and
 //! measures the element's surfaces where it stands. Only moves the evidence clearly prefers
-//! are taken: a wall that grew at one end scores the same shifted or not, and stays.
+//! are taken: a wall that grew at one end scores the same shifted or not, and stays. An
+//! element whose faces cannot tell its height (vertical faces only) takes the height of the
+//! floor the scan shows under its foot: a storey above a taller one stands raised.
 
 use crate::cloud::PointCloud;
 use crate::design::Surface;
@@ -141,7 +143,8 @@ pub fn locate_elements(
         }
     }
     let reach = |r: f64| [r, r, r.min(opts.max_vertical)];
-    per.par_iter()
+    let shifts = per
+        .par_iter()
         .map(|ss| {
             let samples = element_samples(ss, opts.samples);
             if samples.len() < 8 {
@@ -227,7 +230,127 @@ pub fn locate_elements(
             }
             out
         })
-        .collect()
+        .collect::<Vec<_>>();
+    with_floors_under(&per, cloud, shifts, opts)
+}
+
+/// Elements whose faces do not pin their height (a column or wall has vertical faces only;
+/// its top is hidden or unseen) stand on the floor under their foot: on a storey above one
+/// built taller they stand as raised as that floor. Located in place instead, a column that is
+/// also taller reaches above its design outline by both amounts, and its top is handed to the
+/// raised beams beside it. The floor's height is read off the scan's up-facing points around
+/// the foot, where the design has another element's up-facing face.
+fn with_floors_under(
+    per: &[Vec<&Surface>],
+    cloud: &PointCloud,
+    mut shifts: Vec<ElementShift>,
+    opts: &LocateOptions,
+) -> Vec<ElementShift> {
+    const TOUCH: f64 = 0.02;
+    const CELL: f64 = 0.25;
+    const BIN: f64 = 0.01;
+    if cloud.normals.len() != cloud.len() || opts.max_vertical <= 0.0 {
+        return shifts;
+    }
+    let mut floor: std::collections::HashMap<(i64, i64), Vec<Point3<f64>>> = Default::default();
+    for (p, n) in cloud.positions.iter().zip(&cloud.normals) {
+        if n.z >= 0.9 {
+            let key = ((p.x / CELL).floor() as i64, (p.y / CELL).floor() as i64);
+            floor.entry(key).or_default().push(*p);
+        }
+    }
+    for (e, ss) in per.iter().enumerate() {
+        let area: f64 = ss.iter().map(|s| s.area).sum();
+        let up: f64 = ss.iter().map(|s| s.area * s.frame.normal.z.powi(2)).sum();
+        if !(area > 0.0 && up < 0.05 * area) || shifts.get(e).is_none_or(|sh| sh.shift.z != 0.0) {
+            continue;
+        }
+        let pts: Vec<Point3<f64>> = ss
+            .iter()
+            .flat_map(|s| s.rings.iter().flatten().map(|q| s.frame.to_3d(q)))
+            .collect();
+        let z0 = pts.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+        let foot: Vec<Point3<f64>> = pts.into_iter().filter(|p| p.z <= z0 + TOUCH).collect();
+        let supports: Vec<&Surface> = per
+            .iter()
+            .enumerate()
+            .filter(|(o, _)| *o != e)
+            .flat_map(|(_, os)| os.iter().copied())
+            .filter(|s| {
+                s.frame.normal.z >= 0.9
+                    && (s.frame.origin.z - z0).abs() <= TOUCH
+                    && foot.iter().any(|p| {
+                        crate::measure::polygon_distance(&s.rings, &s.frame.to_2d(p)) <= TOUCH
+                    })
+            })
+            .collect();
+        if supports.is_empty() {
+            continue;
+        }
+        // Only points over the floor it stands on: the ground outside a corner column is
+        // no floor of its.
+        let over_support = |x: f64, y: f64| {
+            supports.iter().any(|s| {
+                let q = s.frame.to_2d(&Point3::new(x, y, s.frame.origin.z));
+                crate::measure::polygon_distance(&s.rings, &q) <= TOUCH
+            })
+        };
+        // Up-facing points within a cell or two of the foot, within the vertical reach.
+        let (mut lo, mut hi) = ([i64::MAX; 2], [i64::MIN; 2]);
+        for p in &foot {
+            let k = [(p.x / CELL).floor() as i64, (p.y / CELL).floor() as i64];
+            for a in 0..2 {
+                lo[a] = lo[a].min(k[a] - 1);
+                hi[a] = hi[a].max(k[a] + 1);
+            }
+        }
+        let nb = (2.0 * opts.max_vertical / BIN).ceil() as usize + 1;
+        let mut hist = vec![0usize; nb];
+        for i in lo[0]..=hi[0] {
+            for j in lo[1]..=hi[1] {
+                for p in floor.get(&(i, j)).map_or(&[][..], |v| v.as_slice()) {
+                    let h = p.z - z0 + opts.max_vertical;
+                    if (0.0..2.0 * opts.max_vertical).contains(&h) && over_support(p.x, p.y) {
+                        hist[((h / BIN) as usize).min(nb - 1)] += 1;
+                    }
+                }
+            }
+        }
+        let score = |b: usize| {
+            hist[b.saturating_sub(1)..(b + 2).min(nb)]
+                .iter()
+                .sum::<usize>()
+        };
+        if (0..nb).map(score).max().unwrap_or(0) < 20 {
+            continue;
+        }
+        // A floor that is a slab's top comes with the slab's underside one thickness lower
+        // (the ceiling of the storey below, whose normals need not point down): the pair
+        // is scored together, so neither that ceiling nor a low box top passes for the floor.
+        let thickness = supports
+            .iter()
+            .filter_map(|s| {
+                per.get(s.element)?
+                    .iter()
+                    .filter(|d| d.frame.normal.z <= -0.9 && d.frame.origin.z < z0 - TOUCH)
+                    .map(|d| z0 - d.frame.origin.z)
+                    .min_by(f64::total_cmp)
+            })
+            .min_by(f64::total_cmp);
+        let below = thickness.map(|t| (t / BIN).round() as usize);
+        let pair = |b: usize| score(b) + below.and_then(|k| b.checked_sub(k)).map_or(0, score);
+        // The best pair, the nearest the design floor among ties.
+        let Some(best) = (0..nb).max_by_key(|&b| (pair(b), std::cmp::Reverse(b.abs_diff(nb / 2))))
+        else {
+            continue;
+        };
+        let dz = (best as f64 + 0.5) * BIN - opts.max_vertical;
+        // Within a couple of bins of the design floor: standing where designed.
+        if dz.abs() > 2.0 * BIN {
+            shifts[e].shift.z = dz;
+        }
+    }
+    shifts
 }
 
 /// True when the samples on faces across the move `from → to` (weighted by the square of
@@ -440,6 +563,33 @@ mod tests {
             (shifts[0].shift - up).norm() < 0.03,
             "found {:?}",
             shifts[0].shift
+        );
+    }
+
+    #[test]
+    fn a_column_rises_with_the_slab_it_stands_on() {
+        // A storey above one built 15 cm taller: its slab stands 15 cm higher, and its
+        // column, 15 cm taller as well, reaches 30 cm above its design top.
+        use crate::design::surfaces::tests::design_of;
+        let layout = |dz: f64, grown: f64| {
+            design_of(&[
+                box_mesh("s", [0.0, 0.0, 3.0 + dz], [3.0, 3.0, 3.2 + dz]),
+                box_mesh("c", [1.0, 1.0, 3.2 + dz], [1.3, 1.3, 6.2 + dz + grown]),
+            ])
+        };
+        let opts = Default::default();
+        let surfaces = crate::design::surfaces::visible_surfaces(&layout(0.0, 0.0), &opts);
+        let built = crate::design::surfaces::visible_surfaces(&layout(0.15, 0.15), &opts);
+        let shifts = locate_elements(&surfaces, &sampled(&built), 2, &LocateOptions::default());
+        assert!(
+            (shifts[0].shift.z - 0.15).abs() < 0.03,
+            "slab {:?}",
+            shifts[0]
+        );
+        assert!(
+            (shifts[1].shift.z - 0.15).abs() < 0.03,
+            "column {:?}",
+            shifts[1]
         );
     }
 

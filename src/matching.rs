@@ -242,6 +242,9 @@ fn direct_matches(
     const MARGIN: f64 = 0.02;
     const BIN: f64 = 0.01;
     const BAND: f64 = 0.02;
+    // How far past its outline a face's points are taken: the growth and moves regions are
+    // matched over.
+    let grow = opts.footprint_margin.max(MARGIN);
     if per_surface.iter().all(Option::is_some) || cloud.is_empty() {
         return;
     }
@@ -295,8 +298,8 @@ fn direct_matches(
             for h in [-opts.max_offset, opts.max_offset] {
                 let p = f.s.frame.to_3d(&q) + n.into_inner() * (h + h0) + slide;
                 for k in 0..3 {
-                    lo[k] = lo[k].min(p[k] - MARGIN);
-                    hi[k] = hi[k].max(p[k] + MARGIN);
+                    lo[k] = lo[k].min(p[k] - grow);
+                    hi[k] = hi[k].max(p[k] + grow);
                 }
             }
         }
@@ -311,7 +314,8 @@ fn direct_matches(
         {
             continue;
         }
-        let mut cand: Vec<(u32, f64)> = Vec::new();
+        // (point, height above the design plane, inside the footprint proper)
+        let mut cand: Vec<(u32, f64, bool)> = Vec::new();
         for i in klo[0]..=khi[0] {
             for j in klo[1]..=khi[1] {
                 for k in klo[2]..=khi[2] {
@@ -323,7 +327,7 @@ fn direct_matches(
                         if have_normals && cloud.normals[id as usize].dot(&n).abs() < 0.6 {
                             continue;
                         }
-                        let Some((d, h)) = f.locate(&(p - slide), MARGIN) else {
+                        let Some((d, h)) = f.locate(&(p - slide), grow) else {
                             continue;
                         };
                         if (h - h0).abs() > window {
@@ -339,17 +343,17 @@ fn direct_matches(
                                 continue;
                             }
                         }
-                        cand.push((id, h - h0));
+                        cand.push((id, h - h0, d <= MARGIN));
                     }
                 }
             }
         }
-        if cand.len() < opts.min_points {
+        if cand.iter().filter(|c| c.2).count() < opts.min_points {
             continue;
         }
         let nb = (2.0 * opts.max_offset / BIN).ceil() as usize + 1;
         let mut hist = vec![0usize; nb];
-        for &(_, h) in &cand {
+        for &(_, h, _) in cand.iter().filter(|c| c.2) {
             hist[(((h + opts.max_offset) / BIN) as usize).min(nb - 1)] += 1;
         }
         // The 3-bin window nearest the design plane that holds a share of the points the
@@ -375,12 +379,22 @@ fn direct_matches(
             continue;
         };
         let peak = centre(best);
+        // The face is found over its footprint; its points are taken beyond it as well,
+        // since a face that grew (a column 15 cm taller on a storey that stands 15 cm higher
+        // than designed) runs past its design outline: cut at the outline, its end would look
+        // observed there. Coplanar points of other faces that come along lie in separate
+        // patches, which measuring drops.
         let mut points: Vec<u32> = cand
             .iter()
-            .filter(|(_, h)| (h - peak).abs() <= BAND)
-            .map(|(id, _)| *id)
+            .filter(|(_, h, _)| (h - peak).abs() <= BAND)
+            .map(|(id, _, _)| *id)
             .collect();
-        if points.len() < opts.min_points {
+        if cand
+            .iter()
+            .filter(|(_, h, inside)| *inside && (h - peak).abs() <= BAND)
+            .count()
+            < opts.min_points
+        {
             continue;
         }
         for &id in &points {
@@ -948,6 +962,31 @@ mod tests {
             .map(|&i| cloud.positions[i as usize][k])
             .sum::<f64>()
             / m.points.len() as f64
+    }
+
+    #[test]
+    fn a_strip_that_grew_keeps_its_points_past_its_outline() {
+        // A column's 5 cm strip, too thin for a region, built 30 cm taller than designed:
+        // its points above the design top are its own, or its top would look observed there.
+        let strip = rect_surface("c:0", 0, [1.0, 0.0, 0.0], [1.05, 0.0, 2.5], -1.0);
+        let mut rng = SmallRng::seed_from_u64(9);
+        let mut pts = Vec::new();
+        rect(
+            &mut rng,
+            [1.0, 0.0, 0.0],
+            [1.05, 0.0, 2.8],
+            S,
+            SIGMA,
+            &mut pts,
+        );
+        let (cloud, _, m) = run(std::slice::from_ref(&strip), pts);
+        let got = m.per_surface[0].as_ref().expect("the strip is matched");
+        let top = got
+            .points
+            .iter()
+            .map(|&i| cloud.positions[i as usize].z)
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(top > 2.75, "{} ends at {top}", got.region_label);
     }
 
     #[test]

@@ -759,7 +759,7 @@ fn near_patches(s: &Surface, pts: Vec<Point2<f64>>, spacing: f64) -> Vec<Point2<
 }
 
 /// Distance from `p` to the surface polygon (0 inside).
-fn polygon_distance(rings: &[Vec<Point2<f64>>], p: &Point2<f64>) -> f64 {
+pub(crate) fn polygon_distance(rings: &[Vec<Point2<f64>>], p: &Point2<f64>) -> f64 {
     if point_in_surface(rings, p) {
         return 0.0;
     }
@@ -1012,29 +1012,39 @@ fn observed_edge(
     }
     let other = 1 - axis;
     let sign = if is_max { 1.0 } else { -1.0 };
+    let h = opts.spacing;
     let mut extremes: Vec<f64> = Vec::with_capacity(bands.len());
+    let mut xs: Vec<f64> = Vec::new();
     for &(lo, hi) in bands {
-        // Second-farthest point: one stray point may not stretch a side.
-        let mut best = [f64::NEG_INFINITY; 2];
-        let mut count = 0usize;
-        for p in pts.iter().filter(|p| p[other] >= lo && p[other] < hi) {
-            let x = sign * p[axis];
-            count += 1;
-            if x > best[0] {
-                best = [x, best[0]];
-            } else if x > best[1] {
-                best[1] = x;
-            }
+        xs.clear();
+        xs.extend(
+            pts.iter()
+                .filter(|p| p[other] >= lo && p[other] < hi)
+                .map(|p| sign * p[axis]),
+        );
+        if xs.len() < 2 {
+            continue;
         }
-        if count >= 2 {
-            extremes.push(best[1]);
-        }
+        xs.sort_unstable_by(|a, b| b.total_cmp(a));
+        // One stray point may not stretch a side: the farthest point counts when another
+        // lies within one and a half cells of it (the next row), else the second-farthest does. (Always taking the
+        // second-farthest drops the last row of cells, which on a scan sparser than the voxel
+        // grid often holds a single point in the band: up to a cell short.)
+        let row = if xs[0] - xs[1] <= 1.5 * h {
+            &xs[..]
+        } else {
+            &xs[1..]
+        };
+        // Each of the last row's k voxel centroids lies up to half a cell inside the edge
+        // (the centre of the covered part); the farthest of them h / 2(k+1) on average.
+        let k = row.iter().take_while(|&&x| row[0] - x <= h).count();
+        extremes.push(row[0] + h / (2.0 * (k as f64 + 1.0)));
     }
     let far = extremes.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     if !far.is_finite() {
         return None;
     }
-    let tol = opts.agree_tol.min(0.02).max(1.5 * opts.spacing);
+    let tol = opts.agree_tol.min(0.02).max(1.5 * h);
     let agree: Vec<f64> = extremes
         .iter()
         .copied()
@@ -1046,11 +1056,9 @@ fn observed_edge(
     }
     let mean = agree.iter().sum::<f64>() / agree.len() as f64;
     let sd = (agree.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / agree.len() as f64).sqrt();
-    // Voxel centroids sit up to a quarter cell inside a straight edge (an eighth on average
-    // over edge orientations); correct by the mean and carry the rest as uncertainty.
-    let bias = opts.spacing / 8.0;
-    let pos = sign * (mean + bias);
-    let sigma = ((opts.spacing / 8.0).powi(2) + sd * sd / agree.len() as f64).sqrt();
+    let pos = sign * mean;
+    // The shortfall's spread (centroids up to half a cell inside) is carried, not corrected.
+    let sigma = ((h / 8.0).powi(2) + sd * sd / agree.len() as f64).sqrt();
     Some((pos, sigma))
 }
 
@@ -1394,6 +1402,30 @@ mod tests {
         let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
         let w = m[0].as_ref().unwrap();
         assert_eq!(w.ends[1][0], EndSource::Edge, "{:?}", w.ends);
+        assert!((w.built[1].unwrap() - 2.6).abs() < 0.006, "{:?}", w.built);
+    }
+
+    #[test]
+    fn a_free_edge_seen_sparsely_is_not_short() {
+        // Far from every station the last row of cells holds a point here and there: one per
+        // end band. The wall still ends at 2.6 m, not a row lower.
+        let (s, cloud, mut a) = scene(false, false);
+        let mut top: std::collections::HashMap<i64, u32> = Default::default();
+        for &k in a[0]
+            .iter()
+            .filter(|&&k| cloud.positions[k as usize].z > 2.58)
+        {
+            let p = &cloud.positions[k as usize];
+            let e = top.entry((p.x / 0.3).floor() as i64).or_insert(k);
+            if p.z > cloud.positions[*e as usize].z {
+                *e = k;
+            }
+        }
+        let kept: Vec<u32> = top.into_values().collect();
+        a[0].retain(|&k| cloud.positions[k as usize].z <= 2.58 || kept.contains(&k));
+        let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
+        let w = m[0].as_ref().unwrap();
+        assert_eq!(w.ends[1][1], EndSource::Edge, "{:?}", w.ends);
         assert!((w.built[1].unwrap() - 2.6).abs() < 0.006, "{:?}", w.built);
     }
 
