@@ -245,7 +245,7 @@ fn direct_matches(
     // How far past its outline a face's points are taken: the growth and moves regions are
     // matched over.
     let grow = opts.footprint_margin.max(MARGIN);
-    if per_surface.iter().all(Option::is_some) || cloud.is_empty() {
+    if cloud.is_empty() {
         return;
     }
     let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
@@ -269,10 +269,17 @@ fn direct_matches(
     let spacing = mean_spacing(cloud);
     let moves = element_displacements(feet, cloud, per_surface);
     for (s, slot) in per_surface.iter_mut().enumerate() {
-        if slot.is_some() {
+        let f = &feet[s];
+        // A region match that brought only a sliver (the beam face's region reaching a few
+        // centimetres down the column strip below it) is no measurement of the face: look
+        // for the face itself, and keep the sliver with it.
+        let expected = f.s.area / (spacing * spacing);
+        let weak = slot
+            .as_ref()
+            .is_some_and(|m| (m.points.len() as f64) < 0.1 * expected);
+        if slot.is_some() && !weak {
             continue;
         }
-        let f = &feet[s];
         let n = f.s.frame.normal;
         // Where the rest of this element was found: a column built 0.5 m east takes its
         // narrow strips with it.
@@ -334,12 +341,16 @@ fn direct_matches(
                             continue;
                         }
                         let o = owner[id as usize];
-                        if o != NONE {
+                        if o != NONE && o != s as u32 {
                             let mine = d.hypot(h - h0);
-                            let theirs = feet[o as usize]
+                            let (their_d, theirs) = feet[o as usize]
                                 .locate(p, f64::INFINITY)
-                                .map_or(f64::INFINITY, |(d, h)| d.hypot(h));
-                            if theirs <= mine {
+                                .map_or((f64::INFINITY, f64::INFINITY), |(d, h)| (d, d.hypot(h)));
+                            // Over this face's outline and off theirs, a point is this face's
+                            // whatever the heights: a column top that grew 15 cm lies as far
+                            // from its design plane as from the raised beam top beside it.
+                            let over_mine = d <= 0.0 && their_d > 0.0;
+                            if theirs <= mine && !over_mine {
                                 continue;
                             }
                         }
@@ -364,7 +375,6 @@ fn direct_matches(
                 .sum::<usize>()
         };
         let centre = |b: usize| -opts.max_offset + (b as f64 + 0.5) * BIN;
-        let expected = f.s.area / (spacing * spacing);
         // Within the narrow window of a located element a twentieth suffices: most of a
         // strip's points lie on the crease with its wall and belong to the wall.
         let share = if known.is_some() { 0.05 } else { 0.1 };
@@ -399,17 +409,25 @@ fn direct_matches(
         }
         for &id in &points {
             let o = std::mem::replace(&mut owner[id as usize], s as u32);
-            if o != NONE {
+            if o != NONE && o != s as u32 {
                 stolen.push((o, id));
             }
         }
+        let (regions, region_label) = match slot.take() {
+            Some(old) => {
+                points.extend(old.points);
+                (old.regions, format!("{}+direct", old.region_label))
+            }
+            None => (Vec::new(), "direct".to_string()),
+        };
         points.sort_unstable();
+        points.dedup();
         let distance = thesis_distance(f, cloud, &points, opts.d_max);
         *slot = Some(SurfaceMatch {
-            regions: Vec::new(),
+            regions,
             points,
             distance,
-            region_label: "direct".into(),
+            region_label,
         });
     }
     stolen.sort_unstable();
@@ -962,6 +980,95 @@ mod tests {
             .map(|&i| cloud.positions[i as usize][k])
             .sum::<f64>()
             / m.points.len() as f64
+    }
+
+    #[test]
+    fn a_sliver_of_a_neighbours_region_is_no_match_for_a_strip() {
+        // The region of the beam face above handed the strip only its top few points: the
+        // strip's own points are found as for an unmatched strip, the sliver kept with them.
+        let strip = rect_surface("c:0", 0, [1.0, 0.0, 0.0], [1.05, 0.0, 2.5], -1.0);
+        let mut rng = SmallRng::seed_from_u64(11);
+        let mut pts = Vec::new();
+        rect(
+            &mut rng,
+            [1.0, 0.0, 0.0],
+            [1.05, 0.0, 2.5],
+            S,
+            SIGMA,
+            &mut pts,
+        );
+        let cloud = PointCloud {
+            positions: pts,
+            ..Default::default()
+        };
+        let sliver: Vec<u32> = (0..cloud.len() as u32)
+            .filter(|&i| cloud.positions[i as usize].z > 2.4)
+            .collect();
+        assert!(sliver.len() < 20, "{} sliver points", sliver.len());
+        let mut per = vec![Some(SurfaceMatch {
+            regions: vec![7],
+            distance: 0.0,
+            region_label: "r7".into(),
+            points: sliver,
+        })];
+        let feet = vec![Footprint::new(&strip)];
+        direct_matches(&feet, &cloud, &mut per, &MatchOptions::default());
+        let m = per[0].as_ref().unwrap();
+        assert_eq!(m.region_label, "r7+direct");
+        assert!(
+            m.points.len() > cloud.len() / 2,
+            "{} of {}",
+            m.points.len(),
+            cloud.len()
+        );
+    }
+
+    #[test]
+    fn a_grown_column_top_is_taken_back_from_the_raised_beam_beside_it() {
+        // The column grew 15 cm; the beam beside it was located 15 cm up, and its region ran
+        // on over the column's top. Over the column's outline and off the beam's, those
+        // points are the column top's, though they lie as far from its design plane as from
+        // the beam's outline.
+        let top = rect_surface("c:0", 0, [0.0, 0.0, 3.0], [0.3, 0.3, 3.0], 1.0);
+        let beam = rect_surface("b:0", 1, [0.3, 0.0, 3.15], [5.0, 0.3, 3.15], 1.0);
+        let mut rng = SmallRng::seed_from_u64(13);
+        let mut pts = Vec::new();
+        rect(
+            &mut rng,
+            [0.0, 0.0, 3.15],
+            [1.0, 0.3, 3.15],
+            S,
+            SIGMA,
+            &mut pts,
+        );
+        let cloud = PointCloud {
+            positions: pts,
+            ..Default::default()
+        };
+        let all: Vec<u32> = (0..cloud.len() as u32).collect();
+        let mut per = vec![
+            None,
+            Some(SurfaceMatch {
+                regions: vec![3],
+                distance: 0.0,
+                region_label: "r3".into(),
+                points: all,
+            }),
+        ];
+        let feet = vec![Footprint::new(&top), Footprint::new(&beam)];
+        direct_matches(&feet, &cloud, &mut per, &MatchOptions::default());
+        let m = per[0].as_ref().expect("the column top is matched");
+        let over = m
+            .points
+            .iter()
+            .filter(|&&i| cloud.positions[i as usize].x < 0.3)
+            .count();
+        let under = cloud.positions.iter().filter(|p| p.x < 0.3).count();
+        assert_eq!(
+            over, under,
+            "{over} of the {under} points over the column top"
+        );
+        assert!(per[1].as_ref().unwrap().points.len() + m.points.len() == cloud.len());
     }
 
     #[test]
