@@ -343,10 +343,19 @@ fn direct_matches(
                         let o = owner[id as usize];
                         if o != NONE && o != s as u32 {
                             let mine = d.hypot(h - h0);
-                            let theirs = feet[o as usize]
+                            let owner = &feet[o as usize];
+                            let (their_d, their_h) = owner
                                 .locate(p, f64::INFINITY)
-                                .map_or(f64::INFINITY, |(d, h)| d.hypot(h));
-                            if theirs <= mine {
+                                .unwrap_or((f64::INFINITY, 0.0));
+                            // On the plane of a face that looks the same way, over this
+                            // face's outline and off that face's, a point is this face's
+                            // whatever the heights: a column top that grew 15 cm lies as far
+                            // from its design plane as from the raised beam top beside it.
+                            let over_mine = d <= 0.0
+                                && their_d > 0.0
+                                && their_h.abs() <= BAND
+                                && owner.s.frame.normal.dot(&n) > 0.9;
+                            if their_d.hypot(their_h) <= mine && !over_mine {
                                 continue;
                             }
                         }
@@ -1017,6 +1026,89 @@ mod tests {
             m.points.len(),
             cloud.len()
         );
+    }
+
+    #[test]
+    fn a_grown_column_top_is_taken_back_from_the_raised_beam_beside_it() {
+        // The column grew 15 cm; the beam beside it was located 15 cm up, and its region ran
+        // on over the column's top. Over the column's outline and off the beam's, on the
+        // beam's plane, those points are the column top's, though they lie as far from its
+        // design plane as from the beam's outline.
+        let top = rect_surface("c:0", 0, [0.0, 0.0, 3.0], [0.3, 0.3, 3.0], 1.0);
+        let beam = rect_surface("b:0", 1, [0.3, 0.0, 3.15], [5.0, 0.3, 3.15], 1.0);
+        let mut rng = SmallRng::seed_from_u64(13);
+        let mut pts = Vec::new();
+        rect(
+            &mut rng,
+            [0.0, 0.0, 3.15],
+            [1.0, 0.3, 3.15],
+            S,
+            SIGMA,
+            &mut pts,
+        );
+        let cloud = PointCloud {
+            positions: pts,
+            ..Default::default()
+        };
+        let all: Vec<u32> = (0..cloud.len() as u32).collect();
+        let mut per = vec![
+            None,
+            Some(SurfaceMatch {
+                regions: vec![3],
+                distance: 0.0,
+                region_label: "r3".into(),
+                points: all,
+            }),
+        ];
+        let feet = vec![Footprint::new(&top), Footprint::new(&beam)];
+        direct_matches(&feet, &cloud, &mut per, &MatchOptions::default());
+        let m = per[0].as_ref().expect("the column top is matched");
+        let over = m
+            .points
+            .iter()
+            .filter(|&&i| cloud.positions[i as usize].x < 0.3)
+            .count();
+        let under = cloud.positions.iter().filter(|p| p.x < 0.3).count();
+        assert_eq!(
+            over, under,
+            "{over} of the {under} points over the column top"
+        );
+        assert!(per[1].as_ref().unwrap().points.len() + m.points.len() == cloud.len());
+    }
+
+    #[test]
+    fn a_face_looking_the_other_way_keeps_its_points_over_a_strip() {
+        // A beam underside (facing down) over a column top's outline in plan, 25 cm below
+        // the top: its points are not the top's, however they project.
+        let top = rect_surface("c:0", 0, [0.0, 0.0, 3.0], [0.3, 0.3, 3.0], 1.0);
+        let under = rect_surface("b:0", 1, [0.2, 0.0, 2.75], [5.0, 0.3, 2.75], -1.0);
+        let mut rng = SmallRng::seed_from_u64(17);
+        let mut pts = Vec::new();
+        rect(
+            &mut rng,
+            [0.0, 0.0, 2.75],
+            [1.0, 0.3, 2.75],
+            S,
+            SIGMA,
+            &mut pts,
+        );
+        let cloud = PointCloud {
+            positions: pts,
+            ..Default::default()
+        };
+        let all: Vec<u32> = (0..cloud.len() as u32).collect();
+        let mut per = vec![
+            None,
+            Some(SurfaceMatch {
+                regions: vec![3],
+                distance: 0.0,
+                region_label: "r3".into(),
+                points: all,
+            }),
+        ];
+        let feet = vec![Footprint::new(&top), Footprint::new(&under)];
+        direct_matches(&feet, &cloud, &mut per, &MatchOptions::default());
+        assert_eq!(per[1].as_ref().unwrap().points.len(), cloud.len());
     }
 
     #[test]
