@@ -1028,40 +1028,39 @@ mod tests {
         );
     }
 
-    #[test]
-    fn a_grown_column_top_is_taken_back_from_the_raised_beam_beside_it() {
-        // The column grew 15 cm; the beam beside it was located 15 cm up, and its region ran
-        // on over the column's top. Over the column's outline and off the beam's, on the
-        // beam's plane, those points are the column top's, though they lie as far from its
-        // design plane as from the beam's outline.
+    /// A column top (design z 3.0) left unmatched and a neighbouring face `other` whose
+    /// region owns a sampled sheet at `z` over x 0-1 m, run through [`direct_matches`].
+    fn top_beside(other: &Surface, z: f64, seed: u64) -> (PointCloud, Vec<Option<SurfaceMatch>>) {
         let top = rect_surface("c:0", 0, [0.0, 0.0, 3.0], [0.3, 0.3, 3.0], 1.0);
-        let beam = rect_surface("b:0", 1, [0.3, 0.0, 3.15], [5.0, 0.3, 3.15], 1.0);
-        let mut rng = SmallRng::seed_from_u64(13);
+        let mut rng = SmallRng::seed_from_u64(seed);
         let mut pts = Vec::new();
-        rect(
-            &mut rng,
-            [0.0, 0.0, 3.15],
-            [1.0, 0.3, 3.15],
-            S,
-            SIGMA,
-            &mut pts,
-        );
+        rect(&mut rng, [0.0, 0.0, z], [1.0, 0.3, z], S, SIGMA, &mut pts);
         let cloud = PointCloud {
             positions: pts,
             ..Default::default()
         };
-        let all: Vec<u32> = (0..cloud.len() as u32).collect();
         let mut per = vec![
             None,
             Some(SurfaceMatch {
                 regions: vec![3],
                 distance: 0.0,
                 region_label: "r3".into(),
-                points: all,
+                points: (0..cloud.len() as u32).collect(),
             }),
         ];
-        let feet = vec![Footprint::new(&top), Footprint::new(&beam)];
+        let feet = vec![Footprint::new(&top), Footprint::new(other)];
         direct_matches(&feet, &cloud, &mut per, &MatchOptions::default());
+        (cloud, per)
+    }
+
+    #[test]
+    fn a_grown_column_top_is_taken_back_from_the_raised_beam_beside_it() {
+        // The column grew 15 cm; the beam beside it was located 15 cm up, and its region ran
+        // on over the column's top. Over the column's outline and off the beam's, on the
+        // beam's plane, those points are the column top's, though they lie as far from its
+        // design plane as from the beam's outline.
+        let beam = rect_surface("b:0", 1, [0.3, 0.0, 3.15], [5.0, 0.3, 3.15], 1.0);
+        let (cloud, per) = top_beside(&beam, 3.15, 13);
         let m = per[0].as_ref().expect("the column top is matched");
         let over = m
             .points
@@ -1080,34 +1079,8 @@ mod tests {
     fn a_face_looking_the_other_way_keeps_its_points_over_a_strip() {
         // A beam underside (facing down) over a column top's outline in plan, 25 cm below
         // the top: its points are not the top's, however they project.
-        let top = rect_surface("c:0", 0, [0.0, 0.0, 3.0], [0.3, 0.3, 3.0], 1.0);
         let under = rect_surface("b:0", 1, [0.2, 0.0, 2.75], [5.0, 0.3, 2.75], -1.0);
-        let mut rng = SmallRng::seed_from_u64(17);
-        let mut pts = Vec::new();
-        rect(
-            &mut rng,
-            [0.0, 0.0, 2.75],
-            [1.0, 0.3, 2.75],
-            S,
-            SIGMA,
-            &mut pts,
-        );
-        let cloud = PointCloud {
-            positions: pts,
-            ..Default::default()
-        };
-        let all: Vec<u32> = (0..cloud.len() as u32).collect();
-        let mut per = vec![
-            None,
-            Some(SurfaceMatch {
-                regions: vec![3],
-                distance: 0.0,
-                region_label: "r3".into(),
-                points: all,
-            }),
-        ];
-        let feet = vec![Footprint::new(&top), Footprint::new(&under)];
-        direct_matches(&feet, &cloud, &mut per, &MatchOptions::default());
+        let (cloud, per) = top_beside(&under, 2.75, 17);
         assert_eq!(per[1].as_ref().unwrap().points.len(), cloud.len());
     }
 
