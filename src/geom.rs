@@ -210,6 +210,41 @@ impl PlaneFrame {
     }
 }
 
+/// Even-odd point-in-polygon for one ring.
+pub fn point_in_ring(ring: &[Point2<f64>], p: &Point2<f64>) -> bool {
+    let mut inside = false;
+    let n = ring.len();
+    for k in 0..n {
+        let a = ring[k];
+        let b = ring[(k + n - 1) % n];
+        if (a.y > p.y) != (b.y > p.y) && p.x < (b.x - a.x) * (p.y - a.y) / (b.y - a.y) + a.x {
+            inside = !inside;
+        }
+    }
+    inside
+}
+
+/// True when `p` lies inside the outer ring and outside every hole.
+pub fn point_in_surface(rings: &[Vec<Point2<f64>>], p: &Point2<f64>) -> bool {
+    let mut it = rings.iter();
+    match it.next() {
+        Some(outer) if point_in_ring(outer, p) => !it.any(|h| point_in_ring(h, p)),
+        _ => false,
+    }
+}
+
+/// Distance from `p` to the surface polygon (0 inside).
+pub fn polygon_distance(rings: &[Vec<Point2<f64>>], p: &Point2<f64>) -> f64 {
+    if point_in_surface(rings, p) {
+        return 0.0;
+    }
+    rings
+        .iter()
+        .flat_map(|r| (0..r.len()).map(move |k| (r[k], r[(k + 1) % r.len()])))
+        .map(|(a, b)| segment_distance(p, &a, &b))
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// Distance from `p` to the segment `a`-`b` (to `a` when the segment has no length), in 2D or 3D.
 pub fn segment_distance<const D: usize>(
     p: &nalgebra::Point<f64, D>,

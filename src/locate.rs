@@ -280,7 +280,7 @@ fn with_floors_under(
                 s.frame.normal.z >= 0.9
                     && (s.frame.origin.z - z0).abs() <= TOUCH
                     && foot.iter().any(|p| {
-                        crate::measure::polygon_distance(&s.rings, &s.frame.to_2d(p)) <= TOUCH
+                        crate::geom::polygon_distance(&s.rings, &s.frame.to_2d(p)) <= TOUCH
                     })
             })
             .collect();
@@ -292,7 +292,7 @@ fn with_floors_under(
         let over_support = |x: f64, y: f64| {
             supports.iter().any(|s| {
                 let q = s.frame.to_2d(&Point3::new(x, y, s.frame.origin.z));
-                crate::measure::polygon_distance(&s.rings, &q) <= TOUCH
+                crate::geom::polygon_distance(&s.rings, &q) <= TOUCH
             })
         };
         // Up-facing points within a cell or two of the foot, within the vertical reach.

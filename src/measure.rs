@@ -14,7 +14,10 @@
 
 use crate::cloud::PointCloud;
 use crate::design::Surface;
-use crate::geom::{segment_distance, Plane, Point2, Point3, UnitVector3, Vector3};
+pub use crate::geom::{point_in_ring, point_in_surface};
+use crate::geom::{
+    polygon_distance, segment_distance, Plane, Point2, Point3, UnitVector3, Vector3,
+};
 use nalgebra::{Matrix3, SymmetricEigen};
 
 /// Tuning of the measurement; the defaults suit 1–2 cm voxel clouds with a few mm of noise.
@@ -442,29 +445,6 @@ pub fn ring_extreme_in_band(
     best
 }
 
-/// Even-odd point-in-polygon for one ring.
-pub fn point_in_ring(ring: &[Point2<f64>], p: &Point2<f64>) -> bool {
-    let mut inside = false;
-    let n = ring.len();
-    for k in 0..n {
-        let a = ring[k];
-        let b = ring[(k + n - 1) % n];
-        if (a.y > p.y) != (b.y > p.y) && p.x < (b.x - a.x) * (p.y - a.y) / (b.y - a.y) + a.x {
-            inside = !inside;
-        }
-    }
-    inside
-}
-
-/// True when `p` lies inside the outer ring and outside every hole.
-pub fn point_in_surface(rings: &[Vec<Point2<f64>>], p: &Point2<f64>) -> bool {
-    let mut it = rings.iter();
-    match it.next() {
-        Some(outer) if point_in_ring(outer, p) => !it.any(|h| point_in_ring(h, p)),
-        _ => false,
-    }
-}
-
 fn seg_seg_dist(a0: &Point2<f64>, a1: &Point2<f64>, b0: &Point2<f64>, b1: &Point2<f64>) -> f64 {
     let cross = |o: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>| (a - o).perp(&(b - o));
     let d1 = cross(b0, b1, a0);
@@ -756,18 +736,6 @@ fn near_patches(s: &Surface, pts: Vec<Point2<f64>>, spacing: f64) -> Vec<Point2<
                 .is_some_and(|&i| near[find(&mut parent, i)])
         })
         .collect()
-}
-
-/// Distance from `p` to the surface polygon (0 inside).
-pub(crate) fn polygon_distance(rings: &[Vec<Point2<f64>>], p: &Point2<f64>) -> f64 {
-    if point_in_surface(rings, p) {
-        return 0.0;
-    }
-    rings
-        .iter()
-        .flat_map(|r| (0..r.len()).map(move |k| (r[k], r[(k + 1) % r.len()])))
-        .map(|(a, b)| segment_distance(p, &a, &b))
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// A 1D affine map `x -> a + b·x` from design to built coordinates along one axis.
