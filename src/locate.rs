@@ -14,7 +14,7 @@
 
 use crate::cloud::PointCloud;
 use crate::design::Surface;
-use crate::geom::{Point3, Vector3};
+use crate::geom::{polygon_distance, Point3, Vector3};
 use crate::occupancy::{quantise, Occupancy};
 use rayon::prelude::*;
 
@@ -153,7 +153,13 @@ pub fn locate_elements(
             let total = samples.len() as f64;
             // The best fit within the reach of matching: a face 6 cm off scores nothing at
             // the design position and nothing 2 cm nearer, so search that box on a grid first.
-            let near = grid_best(&fine, &samples, opts.min_shift, 0.02);
+            let near = grid_best(
+                &fine,
+                &samples,
+                Vector3::zeros(),
+                [opts.min_shift, opts.min_shift],
+                0.02,
+            );
             let (t0, s0) = refine(&fine, &samples, near, 0.02, reach(opts.min_shift));
             let mut out = ElementShift {
                 shift: Vector3::zeros(),
@@ -164,31 +170,30 @@ pub fn locate_elements(
             if s0 as f64 >= 0.6 * total {
                 return out;
             }
-            // The coarse grid scores a thinned sample set; refinement uses all of it.
-            let stride = (samples.len() / 150).max(1);
-            let thin: Vec<_> = samples.iter().step_by(stride).copied().collect();
-            let refined: Vec<(Vector3<f64>, usize)> = coarse_candidates(&coarse, &thin, opts)
-                .into_iter()
-                .map(|c| refine(&fine, &samples, c, 0.02, reach(0.12)))
-                .collect();
             // Directions the element's faces do not pin stay at the design's: a beam has no
             // visible faces across its length (its ends sit on columns), so whatever slide
-            // along it scores best is the neighbours' doing, not the beam's. Candidates are
-            // compared pinned, like with like.
+            // along it scores best is the neighbours' doing, not the beam's. The search runs
+            // along pinned directions only, so that slides cannot crowd out the candidates.
             let pinned: [bool; 3] = [0, 1, 2].map(|k| {
                 samples.iter().map(|(_, n)| axis_share(n, k)).sum::<f64>() / total >= 0.05
             });
-            let refined: Vec<(Vector3<f64>, usize)> = refined
-                .into_iter()
-                .map(|(mut t, _)| {
-                    for k in 0..3 {
-                        if !pinned[k] {
-                            t[k] = t0[k];
-                        }
-                    }
-                    (t, score(&fine, &samples, &t))
-                })
-                .collect();
+            let free = |r: [f64; 3]| [0, 1, 2].map(|k| if pinned[k] { r[k] } else { 0.0 });
+            // The coarse grid scores a thinned sample set; refinement uses all of it.
+            let stride = (samples.len() / 150).max(1);
+            let thin: Vec<_> = samples.iter().step_by(stride).copied().collect();
+            let coarse_reach = free([opts.max_horizontal, opts.max_horizontal, opts.max_vertical]);
+            let refined: Vec<(Vector3<f64>, usize)> =
+                coarse_candidates(&coarse, &thin, Vector3::zeros(), coarse_reach)
+                    .into_iter()
+                    .map(|c| {
+                        // The fine grid is flat a cell off a face, and the true place may lie
+                        // a coarse step from a candidate (its neighbours are suppressed):
+                        // search that box in plan before descending.
+                        let [rx, ry, _] = free([0.12, 0.12, 0.0]);
+                        let c = grid_best(&fine, &samples, c, [rx, ry], 0.02);
+                        refine(&fine, &samples, c, 0.02, free(reach(0.12)))
+                    })
+                    .collect();
             // Near-ties go to the shortest move: a beam that grew at one end fits shifted
             // along its length almost as well as in place.
             let top = refined.iter().map(|r| r.1).max().unwrap_or(0);
@@ -200,7 +205,7 @@ pub fn locate_elements(
             if let Some((mut t, _)) = best {
                 let s = score(&fine, &samples, &t);
                 // Of the rest, components the score does not need (a column's height).
-                for k in 0..3 {
+                for k in (0..3).filter(|&k| pinned[k]) {
                     let mut c = t;
                     c[k] = t0[k];
                     if score(&fine, &samples, &c) as f64 >= 0.97 * s as f64 {
@@ -208,12 +213,21 @@ pub fn locate_elements(
                     }
                 }
                 let s = score(&fine, &samples, &t);
-                // A clear preference only: twice as much of the element seen, and a fair share
+                // A clear preference only: clearly more of the element seen, and a fair share
                 // of it; a tie (a wall that grew at one end) keeps the design position.
                 // Only elements essentially absent where designed move: one seen there in part
                 // (raised with a taller storey, occluded) is measured in place, where its
                 // grown sides show, and a partial fit elsewhere proves nothing.
-                let absent = (s0 as f64) < 0.25 * total && s as f64 >= 2.0 * s0 as f64 + 8.0;
+                // Hits that one place shows only by laying a face on another face's built
+                // plane (normals carry no sign) prove nothing for it: a wall moved twice its
+                // thickness, slid one thickness, half-fits in place; a slab lifted by its
+                // thickness lays its underside on the floor. Each place is judged by the hits
+                // the other cannot claim so.
+                let own0 = s0 - explained(&fine, ss, &samples, &t0, &t);
+                let own = s - explained(&fine, ss, &samples, &t, &t0);
+                let absent = (own0 as f64) < 0.25 * total
+                    && own as f64 >= 1.5 * own0 as f64 + 8.0
+                    && own as f64 >= 0.15 * total;
                 // Or absent as far as the faces that can tell: a column moved along the wall
                 // it stands in keeps its faces parallel to the move on the wall's planes, so
                 // only the faces across the move (its 5 cm strips) show where it went.
@@ -223,7 +237,8 @@ pub fn locate_elements(
                     && s as f64 >= 0.95 * top as f64
                     && s as f64 >= 0.15 * total
                     && (s0 as f64) < 0.95 * top as f64;
-                if clear && (t - t0).norm() >= opts.min_shift {
+                let moved = Vector3::from_fn(|k, _| if pinned[k] { t[k] - t0[k] } else { 0.0 });
+                if clear && moved.norm() >= opts.min_shift {
                     out.shift = t;
                     out.support_shifted = s as f64 / total;
                 }
@@ -353,6 +368,38 @@ fn with_floors_under(
     shifts
 }
 
+/// How many samples seen at `from` land on another parallel face of the same element placed
+/// at `to` (within a cell of its plane and outline). Only another face: on its own face the
+/// overlap is what an element that grew shows in place and moved alike.
+fn explained(
+    occ: &Occupancy,
+    surfaces: &[&Surface],
+    samples: &[(Point3<f64>, [i8; 3])],
+    from: &Vector3<f64>,
+    to: &Vector3<f64>,
+) -> usize {
+    let tol = occ.cell();
+    samples
+        .iter()
+        .filter(|(p, n)| {
+            let q = p + from;
+            occ.hit(&q, n)
+                && surfaces.iter().any(|s| {
+                    let sn = s.frame.normal.into_inner();
+                    let qn = Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
+                    let l = qn.norm();
+                    if l <= 0.0 || (sn.dot(&qn) / l).abs() < 0.9 {
+                        return false;
+                    }
+                    let local = q - to;
+                    s.frame.height(p).abs() > tol
+                        && s.frame.height(&local).abs() <= tol
+                        && polygon_distance(&s.rings, &s.frame.to_2d(&local)) <= tol
+                })
+        })
+        .count()
+}
+
 /// True when the samples on faces across the move `from → to` (weighted by the square of
 /// their normal's share along it) are mostly unseen at `from` and mostly seen at `to`.
 fn absent_across(
@@ -381,20 +428,22 @@ fn absent_across(
     total >= 8.0 && at_to >= 0.2 * total && at_from <= 0.25 * at_to
 }
 
-/// The best translation on a plan grid of `step` within `reach` (the shortest among ties).
+/// The best translation on a plan grid of `step` within `reach` (along x and y) of `centre`
+/// (the one nearest `centre` among ties).
 fn grid_best(
     occ: &Occupancy,
     samples: &[(Point3<f64>, [i8; 3])],
-    reach: f64,
+    centre: Vector3<f64>,
+    reach: [f64; 2],
     step: f64,
 ) -> Vector3<f64> {
-    let n = (reach / step).round() as i64;
-    let mut best = (score(occ, samples, &Vector3::zeros()), Vector3::zeros());
-    for i in -n..=n {
-        for j in -n..=n {
-            let t = Vector3::new(i as f64 * step, j as f64 * step, 0.0);
+    let n = reach.map(|r| (r / step).round() as i64);
+    let mut best = (score(occ, samples, &centre), centre);
+    for i in -n[0]..=n[0] {
+        for j in -n[1]..=n[1] {
+            let t = centre + Vector3::new(i as f64, j as f64, 0.0) * step;
             let sc = score(occ, samples, &t);
-            if sc > best.0 || (sc == best.0 && t.norm() < best.1.norm()) {
+            if sc > best.0 || (sc == best.0 && (t - centre).norm() < (best.1 - centre).norm()) {
                 best = (sc, t);
             }
         }
@@ -416,20 +465,21 @@ fn share_along(n: &[i8; 3], d: &Vector3<f64>) -> f64 {
     (n[0] as f64 * d.x + n[1] as f64 * d.y + n[2] as f64 * d.z).powi(2) / l2 as f64
 }
 
-/// The best few translations on the coarse grid (distinct by at least two steps).
+/// The best few translations on the coarse grid within `reach` (per axis) of `centre`
+/// (distinct by at least two steps).
 fn coarse_candidates(
     occ: &Occupancy,
     samples: &[(Point3<f64>, [i8; 3])],
-    opts: &LocateOptions,
+    centre: Vector3<f64>,
+    reach: [f64; 3],
 ) -> Vec<Vector3<f64>> {
     const STEP: f64 = 0.08;
-    let nh = (opts.max_horizontal / STEP).round() as i64;
-    let nv = (opts.max_vertical / STEP).round() as i64;
+    let n = reach.map(|r| (r / STEP).round() as i64);
     let mut scored: Vec<(usize, Vector3<f64>)> = Vec::new();
-    for i in -nh..=nh {
-        for j in -nh..=nh {
-            for k in -nv..=nv {
-                let t = Vector3::new(i as f64, j as f64, k as f64) * STEP;
+    for i in -n[0]..=n[0] {
+        for j in -n[1]..=n[1] {
+            for k in -n[2]..=n[2] {
+                let t = centre + Vector3::new(i as f64, j as f64, k as f64) * STEP;
                 scored.push((score(occ, samples, &t), t));
             }
         }
@@ -590,6 +640,46 @@ mod tests {
             (shifts[1].shift.z - 0.15).abs() < 0.03,
             "column {:?}",
             shifts[1]
+        );
+    }
+
+    /// Where a free-standing wall along x, `thick` thick, with its near face at y = `y0`, is
+    /// located from a cloud of it built `dy` farther along y.
+    fn located_wall(y0: f64, thick: f64, dy: f64) -> Vector3<f64> {
+        let mesh = box_mesh("w", [0.0, y0, 0.0], [5.0, y0 + thick, 2.6]);
+        let design = Design::from_mesh(&mesh);
+        let surfaces = crate::design::surfaces::visible_surfaces(&design, &Default::default());
+        let moved = displaced(
+            &surfaces,
+            &[ElementShift {
+                shift: Vector3::new(0.0, dy, 0.0),
+                support_at_design: 0.0,
+                support_shifted: 0.0,
+            }],
+        );
+        locate_elements(&surfaces, &sampled(&moved), 1, &LocateOptions::default())[0].shift
+    }
+
+    #[test]
+    fn a_wall_moved_twice_its_thickness_is_found_there() {
+        // Slid one thickness, either face lies on the other's built plane: half the wall fits
+        // near its design position, all of it where it was built.
+        let found = located_wall(0.0, 0.12, 0.24);
+        assert!(
+            (found.y - 0.24).abs() + found.x.abs() + found.z.abs() < 0.03,
+            "{found:?}"
+        );
+    }
+
+    #[test]
+    fn a_wall_moved_between_coarse_steps_is_found_there() {
+        // On the 12 cm coarse grid 0.24 and 0.32 score alike here, and 0.24, the shorter,
+        // suppresses its neighbour; the fine grid is flat 6 cm off a face, so descent alone
+        // from 0.24 finds nothing.
+        let found = located_wall(3.245, 0.15, 0.30);
+        assert!(
+            (found.y - 0.30).abs() + found.x.abs() + found.z.abs() < 0.03,
+            "{found:?}"
         );
     }
 

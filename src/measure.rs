@@ -881,7 +881,13 @@ impl EndContext<'_> {
                     // Points running past the bounding plane: the design's neighbour is not
                     // where this face ends any more (a moved partition); the points are the
                     // evidence.
-                    (Some(x), Some(b), false) if beyond(x.0, b.0) > opts.agree_tol => {
+                    // Unless the points stop at it and resume farther out: those lie beyond
+                    // the body of a neighbour that stands there (a strip's window reaching
+                    // through a column moved onto it picks up the next bay's strip).
+                    (Some(x), Some(b), false)
+                        if beyond(x.0, b.0) > opts.agree_tol
+                            && !stops_at(pts2, axis, e == 1, &bands, b.0, opts.spacing) =>
+                    {
                         Some(((x.0, x.1.hypot(crease_gap)), EndSource::Edge))
                     }
                     // Short of it or agreeing: the face runs to its neighbour, the rest is shadow.
@@ -1028,6 +1034,36 @@ fn observed_edge(
     // The shortfall's spread (centroids up to half a cell inside) is carried, not corrected.
     let sigma = ((h / 8.0).powi(2) + sd * sd / agree.len() as f64).sqrt();
     Some((pos, sigma))
+}
+
+/// True when the points stop at `at` (outward along `axis`) and resume only farther out: in a
+/// quarter of the end bands or more some lie within four cells inside it, and in most of those
+/// none lies between one and a half and four cells past it.
+fn stops_at(
+    pts: &[Point2<f64>],
+    axis: usize,
+    is_max: bool,
+    bands: &[(f64, f64)],
+    at: f64,
+    h: f64,
+) -> bool {
+    let other = 1 - axis;
+    let sign = if is_max { 1.0 } else { -1.0 };
+    let (mut near, mut stopped) = (0usize, 0usize);
+    for &(lo, hi) in bands {
+        let ds = || {
+            pts.iter()
+                .filter(move |p| p[other] >= lo && p[other] < hi)
+                .map(move |p| sign * (p[axis] - at))
+        };
+        if ds().any(|d| (-4.0 * h..=0.5 * h).contains(&d)) {
+            near += 1;
+            if !ds().any(|d| d > 1.5 * h && d <= 4.0 * h) {
+                stopped += 1;
+            }
+        }
+    }
+    near as f64 >= 0.25 * bands.len() as f64 && stopped as f64 > 0.5 * near as f64
 }
 
 /// The end position from the built plane of an observed bounding surface, at mid-side.
@@ -1395,6 +1431,71 @@ mod tests {
         let w = m[0].as_ref().unwrap();
         assert_eq!(w.ends[1][1], EndSource::Edge, "{:?}", w.ends);
         assert!((w.built[1].unwrap() - 2.6).abs() < 0.006, "{:?}", w.built);
+    }
+
+    #[test]
+    fn points_past_a_moved_column_are_not_the_strips() {
+        // A 10 cm floor strip along y ends on a column face designed at y = 3.47 and built
+        // 0.30 m farther on. Past the column's body its window holds the next bay's coplanar
+        // strip (y 3.33-3.47): the strip still ends on the column. (Its free end grew to 6.75.)
+        let strip = rect(
+            "s1:0",
+            Point3::origin(),
+            Vector3::z(),
+            [0.0, 0.1],
+            [3.47, 6.70],
+        );
+        let mut face = rect(
+            "c5:2",
+            Point3::new(0.0, 3.47, 0.0),
+            Vector3::y(),
+            [-0.3, 0.3],
+            [0.0, 2.6],
+        );
+        face.element = 1;
+        let mut built = face.clone();
+        built.frame.origin.y += 0.30;
+        built.centroid.y += 0.30;
+        let mut rng = SmallRng::seed_from_u64(11);
+        let mut pts = Vec::new();
+        let mut a = sample(
+            &strip,
+            [0.0, 0.1],
+            [3.77, 6.75],
+            |_, _| false,
+            &mut rng,
+            &mut pts,
+        );
+        a.extend(sample(
+            &strip,
+            [0.0, 0.1],
+            [3.33, 3.47],
+            |_, _| false,
+            &mut rng,
+            &mut pts,
+        ));
+        let c = sample(
+            &built,
+            [-0.3, 0.3],
+            [0.0, 2.6],
+            |_, _| false,
+            &mut rng,
+            &mut pts,
+        );
+        let cloud = PointCloud {
+            positions: pts,
+            ..Default::default()
+        };
+        let m = measure_located(
+            &[strip.clone(), face],
+            &[strip, built],
+            &cloud,
+            &[a, c],
+            &MeasureOptions::default(),
+        );
+        let w = m[0].as_ref().unwrap();
+        assert_eq!(w.ends[1][0], EndSource::BoundingPlane, "{:?}", w.ends);
+        assert!((w.built[1].unwrap() - 2.98).abs() < 0.006, "{:?}", w.built);
     }
 
     #[test]

@@ -40,6 +40,11 @@ impl Occupancy {
         Occupancy { cell, cells }
     }
 
+    /// Cell edge, m.
+    pub(crate) fn cell(&self) -> f64 {
+        self.cell
+    }
+
     /// True when the cell of `p` holds a point on a face parallel to `n` (within 25°), or a
     /// point without a normal.
     pub(crate) fn hit(&self, p: &Point3<f64>, n: &[i8; 3]) -> bool {
