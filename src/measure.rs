@@ -1014,7 +1014,16 @@ fn observed_edge(
         let k = row.iter().take_while(|&&x| row[0] - x <= h).count();
         extremes.push(row[0] + h / (2.0 * (k as f64 + 1.0)));
     }
-    let far = extremes.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let needed = (bands.len() as f64 * 0.25).ceil().max(1.0) as usize;
+    // The farthest extreme that another lies within a cell of (when a quarter of the bands is
+    // two or more): a band whose last point is a stray 3 cm out would otherwise anchor the
+    // agreement window there and keep only the highest of the true extremes.
+    let company = needed.min(2);
+    let far = extremes
+        .iter()
+        .copied()
+        .filter(|x| extremes.iter().filter(|y| (x - *y).abs() <= h).count() >= company)
+        .fold(f64::NEG_INFINITY, f64::max);
     if !far.is_finite() {
         return None;
     }
@@ -1022,9 +1031,8 @@ fn observed_edge(
     let agree: Vec<f64> = extremes
         .iter()
         .copied()
-        .filter(|x| far - x <= tol)
+        .filter(|x| far - x <= tol && *x <= far)
         .collect();
-    let needed = (bands.len() as f64 * 0.25).ceil().max(1.0) as usize;
     if agree.len() < needed {
         return None;
     }
@@ -1496,6 +1504,19 @@ mod tests {
         let w = m[0].as_ref().unwrap();
         assert_eq!(w.ends[1][0], EndSource::BoundingPlane, "{:?}", w.ends);
         assert!((w.built[1].unwrap() - 2.98).abs() < 0.006, "{:?}", w.built);
+    }
+
+    #[test]
+    fn a_stray_above_one_band_does_not_lift_a_wall_top() {
+        // One point 2.8 cm above the top of one end band, a row and a half out: the other
+        // bands still place the top.
+        let (s, mut cloud, mut a) = scene(false, false);
+        a[0].push(cloud.positions.len() as u32);
+        cloud.positions.push(Point3::new(1.7, 0.05, 2.628));
+        let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
+        let w = m[0].as_ref().unwrap();
+        assert_eq!(w.ends[1][1], EndSource::Edge, "{:?}", w.ends);
+        assert!((w.built[1].unwrap() - 2.6).abs() < 0.004, "{:?}", w.built);
     }
 
     #[test]
