@@ -8,7 +8,9 @@
 //! translation, so plumb first finds each element's rigid translation from all its faces at
 //! once (a column's four faces pin it in plan, which no single face does), then matches and
 //! measures the element's surfaces where it stands. Only moves the evidence clearly prefers
-//! are taken: a wall that grew at one end scores the same shifted or not, and stays. An
+//! are taken: a wall that grew at one end scores the same shifted or not, and stays; and since
+//! scan normals carry no sign, hits a place gets only by laying one face of the element on
+//! another's plane (a wall slid by its own thickness) count for neither place. An
 //! element whose faces cannot tell its height (vertical faces only) takes the height of the
 //! floor the scan shows under its foot: a storey above a taller one stands raised.
 
@@ -183,7 +185,7 @@ pub fn locate_elements(
             let thin: Vec<_> = samples.iter().step_by(stride).copied().collect();
             let coarse_reach = free([opts.max_horizontal, opts.max_horizontal, opts.max_vertical]);
             let refined: Vec<(Vector3<f64>, usize)> =
-                coarse_candidates(&coarse, &thin, Vector3::zeros(), coarse_reach)
+                coarse_candidates(&coarse, &thin, coarse_reach)
                     .into_iter()
                     .map(|c| {
                         // The fine grid is flat a cell off a face, and the true place may lie
@@ -465,12 +467,11 @@ fn share_along(n: &[i8; 3], d: &Vector3<f64>) -> f64 {
     (n[0] as f64 * d.x + n[1] as f64 * d.y + n[2] as f64 * d.z).powi(2) / l2 as f64
 }
 
-/// The best few translations on the coarse grid within `reach` (per axis) of `centre`
-/// (distinct by at least two steps).
+/// The best few translations on the coarse grid within `reach` (per axis) of the design
+/// position (distinct by at least two steps).
 fn coarse_candidates(
     occ: &Occupancy,
     samples: &[(Point3<f64>, [i8; 3])],
-    centre: Vector3<f64>,
     reach: [f64; 3],
 ) -> Vec<Vector3<f64>> {
     const STEP: f64 = 0.08;
@@ -479,7 +480,7 @@ fn coarse_candidates(
     for i in -n[0]..=n[0] {
         for j in -n[1]..=n[1] {
             for k in -n[2]..=n[2] {
-                let t = centre + Vector3::new(i as f64, j as f64, k as f64) * STEP;
+                let t = Vector3::new(i as f64, j as f64, k as f64) * STEP;
                 scored.push((score(occ, samples, &t), t));
             }
         }
