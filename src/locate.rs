@@ -385,16 +385,14 @@ fn explained(
         .iter()
         .filter(|(p, n)| {
             let q = p + from;
-            occ.hit(&q, n)
+            let qn = Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
+            let l = qn.norm();
+            let local = q - to;
+            l > 0.0
+                && occ.hit(&q, n)
                 && surfaces.iter().any(|s| {
-                    let sn = s.frame.normal.into_inner();
-                    let qn = Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
-                    let l = qn.norm();
-                    if l <= 0.0 || (sn.dot(&qn) / l).abs() < 0.9 {
-                        return false;
-                    }
-                    let local = q - to;
-                    s.frame.height(p).abs() > tol
+                    (s.frame.normal.dot(&qn) / l).abs() >= 0.9
+                        && s.frame.height(p).abs() > tol
                         && s.frame.height(&local).abs() <= tol
                         && polygon_distance(&s.rings, &s.frame.to_2d(&local)) <= tol
                 })
@@ -520,10 +518,9 @@ mod tests {
     use crate::design::surfaces::tests::box_mesh;
     use crate::design::Design;
 
-    /// A 0.3 m column standing on nothing, sampled as a cloud at `at`.
-    fn column_cloud(at: Vector3<f64>) -> (Vec<Surface>, PointCloud) {
-        let mesh = box_mesh("c1", [0.0, 0.0, 0.0], [0.3, 0.3, 3.0]);
-        let design = Design::from_mesh(&mesh);
+    /// The surfaces of one box element standing on nothing, and a cloud of it built `at` off.
+    fn box_built_at(lo: [f64; 3], hi: [f64; 3], at: Vector3<f64>) -> (Vec<Surface>, PointCloud) {
+        let design = Design::from_mesh(&box_mesh("e", lo, hi));
         let surfaces = crate::design::surfaces::visible_surfaces(&design, &Default::default());
         let moved = displaced(
             &surfaces,
@@ -534,6 +531,11 @@ mod tests {
             }],
         );
         (surfaces, sampled(&moved))
+    }
+
+    /// A 0.3 m column standing on nothing, sampled as a cloud at `at`.
+    fn column_cloud(at: Vector3<f64>) -> (Vec<Surface>, PointCloud) {
+        box_built_at([0.0, 0.0, 0.0], [0.3, 0.3, 3.0], at)
     }
 
     #[test]
@@ -644,32 +646,20 @@ mod tests {
         );
     }
 
-    /// Where a free-standing wall along x, `thick` thick, with its near face at y = `y0`, is
-    /// located from a cloud of it built `dy` farther along y.
-    fn located_wall(y0: f64, thick: f64, dy: f64) -> Vector3<f64> {
-        let mesh = box_mesh("w", [0.0, y0, 0.0], [5.0, y0 + thick, 2.6]);
-        let design = Design::from_mesh(&mesh);
-        let surfaces = crate::design::surfaces::visible_surfaces(&design, &Default::default());
-        let moved = displaced(
-            &surfaces,
-            &[ElementShift {
-                shift: Vector3::new(0.0, dy, 0.0),
-                support_at_design: 0.0,
-                support_shifted: 0.0,
-            }],
-        );
-        locate_elements(&surfaces, &sampled(&moved), 1, &LocateOptions::default())[0].shift
+    /// Asserts that a free-standing wall along x, `thick` thick, with its near face at
+    /// y = `y0`, is located `dy` farther along y, where it was built.
+    fn assert_wall_found(y0: f64, thick: f64, dy: f64) {
+        let at = Vector3::new(0.0, dy, 0.0);
+        let (surfaces, cloud) = box_built_at([0.0, y0, 0.0], [5.0, y0 + thick, 2.6], at);
+        let found = locate_elements(&surfaces, &cloud, 1, &LocateOptions::default())[0].shift;
+        assert!((found - at).norm() < 0.03, "found {found:?}");
     }
 
     #[test]
     fn a_wall_moved_twice_its_thickness_is_found_there() {
         // Slid one thickness, either face lies on the other's built plane: half the wall fits
         // near its design position, all of it where it was built.
-        let found = located_wall(0.0, 0.12, 0.24);
-        assert!(
-            (found.y - 0.24).abs() + found.x.abs() + found.z.abs() < 0.03,
-            "{found:?}"
-        );
+        assert_wall_found(0.0, 0.12, 0.24);
     }
 
     #[test]
@@ -677,11 +667,7 @@ mod tests {
         // On the 12 cm coarse grid 0.24 and 0.32 score alike here, and 0.24, the shorter,
         // suppresses its neighbour; the fine grid is flat 6 cm off a face, so descent alone
         // from 0.24 finds nothing.
-        let found = located_wall(3.245, 0.15, 0.30);
-        assert!(
-            (found.y - 0.30).abs() + found.x.abs() + found.z.abs() < 0.03,
-            "{found:?}"
-        );
+        assert_wall_found(3.245, 0.15, 0.30);
     }
 
     #[test]

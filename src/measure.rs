@@ -1220,6 +1220,12 @@ mod tests {
         idx
     }
 
+    /// The measurement of the first surface (the wall of [`scene`]).
+    fn wall_of(s: &[Surface], cloud: &PointCloud, a: &[Vec<u32>]) -> Measurement {
+        let m = measure_all(s, cloud, a, &MeasureOptions::default());
+        m[0].clone().expect("the wall is measured")
+    }
+
     /// A south wall face (normal -y) from x=0.3 to 4.3, z 0..2.6, bounded by the slab top and
     /// two column strips; the as-built wall is 6 cm longer at its east end.
     fn scene(shadow_west: bool, strips: bool) -> (Vec<Surface>, PointCloud, Vec<Vec<u32>>) {
@@ -1379,8 +1385,7 @@ mod tests {
     #[test]
     fn wall_length_and_height_from_edges_and_planes() {
         let (s, cloud, a) = scene(false, true);
-        let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
-        let w = m[0].as_ref().unwrap();
+        let w = wall_of(&s, &cloud, &a);
         let [l, h] = w.built;
         assert!(
             (l.unwrap() - 4.06).abs() < 0.005,
@@ -1411,8 +1416,7 @@ mod tests {
         for &k in &a[1] {
             cloud.positions[k as usize].z -= 0.04;
         }
-        let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
-        let w = m[0].as_ref().unwrap();
+        let w = wall_of(&s, &cloud, &a);
         assert_eq!(w.ends[1][0], EndSource::Edge, "{:?}", w.ends);
         assert!((w.built[1].unwrap() - 2.6).abs() < 0.006, "{:?}", w.built);
     }
@@ -1435,8 +1439,7 @@ mod tests {
         }
         let kept: Vec<u32> = top.into_values().collect();
         a[0].retain(|&k| cloud.positions[k as usize].z <= 2.58 || kept.contains(&k));
-        let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
-        let w = m[0].as_ref().unwrap();
+        let w = wall_of(&s, &cloud, &a);
         assert_eq!(w.ends[1][1], EndSource::Edge, "{:?}", w.ends);
         assert!((w.built[1].unwrap() - 2.6).abs() < 0.006, "{:?}", w.built);
     }
@@ -1513,8 +1516,7 @@ mod tests {
         let (s, mut cloud, mut a) = scene(false, false);
         a[0].push(cloud.positions.len() as u32);
         cloud.positions.push(Point3::new(1.7, 0.05, 2.628));
-        let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
-        let w = m[0].as_ref().unwrap();
+        let w = wall_of(&s, &cloud, &a);
         assert_eq!(w.ends[1][1], EndSource::Edge, "{:?}", w.ends);
         assert!((w.built[1].unwrap() - 2.6).abs() < 0.004, "{:?}", w.built);
     }
@@ -1522,8 +1524,7 @@ mod tests {
     #[test]
     fn shadowed_end_is_found_by_its_bounding_plane() {
         let (s, cloud, a) = scene(true, true);
-        let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
-        let w = m[0].as_ref().unwrap();
+        let w = wall_of(&s, &cloud, &a);
         assert_eq!(w.ends[0][0], EndSource::BoundingPlane);
         assert!((w.built[0].unwrap() - 4.06).abs() < 0.005, "{:?}", w.built);
     }
@@ -1533,8 +1534,7 @@ mod tests {
         // The west 0.5 m are in shadow (a cupboard, or no station saw them) and no surface
         // bounds that end: the side is unmeasured, never 3.56 m.
         let (s, cloud, a) = scene(true, false);
-        let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
-        let w = m[0].as_ref().unwrap();
+        let w = wall_of(&s, &cloud, &a);
         assert_eq!(w.ends[0][0], EndSource::Unobserved);
         assert_eq!(
             w.built[0], None,
@@ -1547,8 +1547,7 @@ mod tests {
     fn a_free_edge_beyond_the_design_is_observed() {
         // The east end runs 6 cm past the design and nothing bounds it: the points prove it.
         let (s, cloud, a) = scene(false, false);
-        let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
-        let w = m[0].as_ref().unwrap();
+        let w = wall_of(&s, &cloud, &a);
         assert_eq!(w.ends[0][1], EndSource::Edge);
         assert_eq!(w.ends[0][0], EndSource::Edge);
         // The samples start up to one 2 cm step inside the west end.
