@@ -394,45 +394,38 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         search_pose: !opts.scan_in_design_frame,
         ..Default::default()
     };
-    let reg = crate::register::register(&cloud, &target, &ropts)?;
+    let regs = crate::register::register_candidates(&cloud, &target, &ropts)?;
     progress.finish("register");
     timings.push(("register", t.elapsed().as_secs_f64()));
 
-    // Everything downstream works in the design frame.
-    let local = reg.local_transform;
-    let registered = transform_cloud(&cloud, &local);
-
-    let t = Instant::now();
-    progress.start("segment", Some(registered.len() as u64));
-    let regions = crate::segment::cloud::grow_regions(
-        &registered,
-        &crate::segment::cloud::RegionOptions {
-            radius: 2.5 * opts.voxel,
-            ..Default::default()
-        },
-    );
-    progress.finish("segment");
-    timings.push(("segment", t.elapsed().as_secs_f64()));
-
-    // Elements built far from their design position are matched and measured where they stand.
-    let t = Instant::now();
-    progress.start("locate", Some(design.design.elements.len() as u64));
-    let shifts = crate::locate::locate_elements(
-        &design.surfaces,
-        &registered,
-        design.design.elements.len(),
-        &Default::default(),
-    );
-    let located = crate::locate::displaced(&design.surfaces, &shifts);
-    progress.finish("locate");
-    timings.push(("locate", t.elapsed().as_secs_f64()));
-
-    let t = Instant::now();
-    progress.start("match", Some(design.surfaces.len() as u64));
+    // Poses the points alone cannot tell apart are each carried through segmentation,
+    // location and matching; the one under which more design surfaces are found wins (the
+    // best-registered first on a tie).
+    let mut stage = [0.0f64; 3];
+    let mut best: Option<(crate::register::Registration, Placed)> = None;
+    for reg in regs {
+        let placed = place(&cloud, &reg, &design, opts, progress, &mut stage);
+        if best
+            .as_ref()
+            .is_none_or(|(_, b)| placed.found() > b.found())
+        {
+            best = Some((reg, placed));
+        }
+    }
+    let Some((reg, placed)) = best else {
+        return Err(Error::unusable(&opts.scan, "registration found no pose"));
+    };
+    for (name, secs) in ["segment", "locate", "match"].into_iter().zip(stage) {
+        timings.push((name, secs));
+    }
+    let Placed {
+        registered,
+        regions,
+        shifts,
+        located,
+        matching,
+    } = placed;
     let match_opts = crate::matching::MatchOptions::default();
-    let matching = crate::matching::match_surfaces(&located, &registered, &regions, &match_opts);
-    progress.finish("match");
-    timings.push(("match", t.elapsed().as_secs_f64()));
 
     let t = Instant::now();
     let assigned: Vec<Vec<u32>> = matching
@@ -514,6 +507,79 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         surfaces: design.surfaces,
         assigned,
     })
+}
+
+/// The scan under one registration: in the design frame, segmented, its elements located and
+/// its regions matched to the design surfaces.
+struct Placed {
+    registered: PointCloud,
+    regions: Vec<crate::segment::cloud::Region>,
+    shifts: Vec<crate::locate::ElementShift>,
+    located: Vec<Surface>,
+    matching: crate::matching::Matching,
+}
+
+impl Placed {
+    /// Design surfaces matched.
+    fn found(&self) -> usize {
+        self.matching.per_surface.iter().flatten().count()
+    }
+}
+
+/// Segments, locates and matches the scan under `reg`, adding each stage's seconds to `stage`.
+fn place(
+    cloud: &PointCloud,
+    reg: &crate::register::Registration,
+    design: &PreparedDesign,
+    opts: &CheckOptions,
+    progress: &dyn Progress,
+    stage: &mut [f64; 3],
+) -> Placed {
+    // Everything downstream works in the design frame.
+    let registered = transform_cloud(cloud, &reg.local_transform);
+
+    let t = Instant::now();
+    progress.start("segment", Some(registered.len() as u64));
+    let regions = crate::segment::cloud::grow_regions(
+        &registered,
+        &crate::segment::cloud::RegionOptions {
+            radius: 2.5 * opts.voxel,
+            ..Default::default()
+        },
+    );
+    progress.finish("segment");
+    stage[0] += t.elapsed().as_secs_f64();
+
+    // Elements built far from their design position are matched and measured where they stand.
+    let t = Instant::now();
+    progress.start("locate", Some(design.design.elements.len() as u64));
+    let shifts = crate::locate::locate_elements(
+        &design.surfaces,
+        &registered,
+        design.design.elements.len(),
+        &Default::default(),
+    );
+    let located = crate::locate::displaced(&design.surfaces, &shifts);
+    progress.finish("locate");
+    stage[1] += t.elapsed().as_secs_f64();
+
+    let t = Instant::now();
+    progress.start("match", Some(design.surfaces.len() as u64));
+    let matching = crate::matching::match_surfaces(
+        &located,
+        &registered,
+        &regions,
+        &crate::matching::MatchOptions::default(),
+    );
+    progress.finish("match");
+    stage[2] += t.elapsed().as_secs_f64();
+    Placed {
+        registered,
+        regions,
+        shifts,
+        located,
+        matching,
+    }
 }
 
 fn transform_cloud(cloud: &PointCloud, iso: &Isometry3<f64>) -> PointCloud {

@@ -107,12 +107,25 @@ fn stride(n: usize, m: usize) -> Vec<usize> {
 }
 
 /// Registers the cleaned scan (local frame; normals estimated here if missing) onto the
-/// sampled design.
+/// sampled design: the best pose.
 pub fn register(
     scan: &PointCloud,
     target: &Target,
     opts: &RegisterOptions,
 ) -> Result<Registration> {
+    let mut all = register_candidates(scan, target, opts)?;
+    Ok(all.swap_remove(0))
+}
+
+/// Registers like [`register`], but returns every pose the scan supports about as well as the
+/// best (best first; at least one). A building that grew asymmetrically, or lost the door and
+/// window that made it asymmetric, can fit its design turned 180° with as many surfaces as
+/// the right way: only segmenting and matching under each pose tells them apart.
+pub fn register_candidates(
+    scan: &PointCloud,
+    target: &Target,
+    opts: &RegisterOptions,
+) -> Result<Vec<Registration>> {
     let bad = |what: String| Error::unusable(&opts.scan_path, what);
     if scan.len() < 10 {
         return Err(bad(format!(
@@ -178,59 +191,94 @@ pub fn register(
     // symmetric building turned 180° can put as many points on the design as the right pose
     // (its big walls coincide either way), but only the right pose puts its small faces —
     // reveals, strips — where the design has them.
-    let mut best: Option<((usize, f64), Isometry3<f64>)> = None;
+    let mut ranked: Vec<((usize, f64), Isometry3<f64>)> = Vec::new();
     for init in candidates.iter().take(3) {
         let t = settle(&mid, target, &tree, *init, opts);
         let (fit, _) = inlier_stats(&mid.p, &mid.n, &mid.signed, target, &tree, &t, &tight_gate);
         let support = surface_support(&mid, target, &tree, &t, &tight_gate);
-        let key = (support, fit);
-        if best
-            .as_ref()
-            .is_none_or(|(bk, _)| key.0 > bk.0 || (key.0 == bk.0 && key.1 > bk.1 + 1e-12))
-        {
-            best = Some((key, t));
+        ranked.push(((support, fit), t));
+    }
+    // Stable: among equal keys the better coarse candidate stays first.
+    ranked.sort_by(|a, b| b.0 .0.cmp(&a.0 .0).then(b.0 .1.total_cmp(&a.0 .1)));
+    let top = ranked.first().map_or(0, |r| r.0 .0);
+    let mut starts: Vec<Isometry3<f64>> = Vec::new();
+    for (key, t) in &ranked {
+        let first = starts.is_empty();
+        if !first && key.0 * TIED_SUPPORT_DEN < top * TIED_SUPPORT_NUM {
+            continue;
         }
+        if starts.iter().any(|o| same_pose(o, t)) {
+            continue;
+        }
+        starts.push(*t);
     }
-    let start = best.map_or_else(Isometry3::identity, |b| b.1);
-    let fine = icp(
-        &fine.p,
-        &fine.n,
-        &fine.signed,
-        target,
-        &tree,
-        start,
-        &tight_params(&opts.fine),
-    );
-    let dist = fine.scale.max(opts.fine.scale_floor);
-    let (fitness, rmse) = inlier_stats(
-        &scan.positions,
-        &normals,
-        &[],
-        target,
-        &tree,
-        &fine.transform,
-        &Gate {
-            dist,
-            slack: opts.fine.search_slack,
-            angle_deg: opts.fine.max_normal_angle_deg,
-        },
-    );
-    if fitness == 0.0 {
-        return Err(bad(
-            "registration found no scan point on any design surface".into(),
-        ));
+    if starts.is_empty() {
+        starts.push(Isometry3::identity());
     }
-    let local = fine.transform;
-    let world = local * Translation3::from(-scan.frame.origin);
-    Ok(Registration {
-        transform: world,
-        local_transform: local,
-        rmse_m: rmse,
-        fitness,
-        inlier_distance_m: dist,
-        iterations: fine.iterations,
-        candidates_tried: tried,
-    })
+    let mut out = Vec::new();
+    for start in starts {
+        let fine = icp(
+            &fine.p,
+            &fine.n,
+            &fine.signed,
+            target,
+            &tree,
+            start,
+            &tight_params(&opts.fine),
+        );
+        let dist = fine.scale.max(opts.fine.scale_floor);
+        let (fitness, rmse) = inlier_stats(
+            &scan.positions,
+            &normals,
+            &[],
+            target,
+            &tree,
+            &fine.transform,
+            &Gate {
+                dist,
+                slack: opts.fine.search_slack,
+                angle_deg: opts.fine.max_normal_angle_deg,
+            },
+        );
+        if fitness == 0.0 {
+            if out.is_empty() {
+                return Err(bad(
+                    "registration found no scan point on any design surface".into(),
+                ));
+            }
+            continue;
+        }
+        let local = fine.transform;
+        if out
+            .iter()
+            .any(|r: &Registration| same_pose(&r.local_transform, &local))
+        {
+            continue;
+        }
+        let world = local * Translation3::from(-scan.frame.origin);
+        out.push(Registration {
+            transform: world,
+            local_transform: local,
+            rmse_m: rmse,
+            fitness,
+            inlier_distance_m: dist,
+            iterations: fine.iterations,
+            candidates_tried: tried,
+        });
+    }
+    Ok(out)
+}
+
+/// A refined candidate is tied with the best when it supports at least this share of the
+/// best's surfaces (numerator / denominator). A wrong turn of a building whose asymmetric
+/// features were built as designed supports three quarters of them or fewer.
+const TIED_SUPPORT_NUM: usize = 9;
+const TIED_SUPPORT_DEN: usize = 10;
+
+/// Two poses within 1° and 5 cm are one.
+fn same_pose(a: &Isometry3<f64>, b: &Isometry3<f64>) -> bool {
+    a.rotation.angle_to(&b.rotation) < 1f64.to_radians()
+        && (a.translation.vector - b.translation.vector).norm() < 0.05
 }
 
 /// Scan points used by one registration step, with normals and whether each normal's sign is
@@ -306,11 +354,7 @@ fn coarse_search(
     scored.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.total_cmp(&b.1)));
     let mut out: Vec<Isometry3<f64>> = Vec::new();
     for (_, _, t) in scored {
-        let dup = out.iter().any(|o| {
-            o.rotation.angle_to(&t.rotation) < 1f64.to_radians()
-                && (o.translation.vector - t.translation.vector).norm() < 0.05
-        });
-        if !dup {
+        if !out.iter().any(|o| same_pose(o, &t)) {
             out.push(t);
         }
     }
@@ -658,11 +702,16 @@ mod tests {
             [3.3, 1.1, 0.7],
             false,
         ));
+        points_on(&surfaces, n, seed)
+    }
+
+    /// `n` points on the surfaces (by area; 3 mm noise along the normal) and 1 % outliers.
+    fn points_on(surfaces: &[Surface], n: usize, seed: u64) -> Vec<Point3<f64>> {
         let total: f64 = surfaces.iter().map(|s| s.area).sum();
         let mut rng = SmallRng::seed_from_u64(seed);
         let noise = Normal::new(0.0, 0.003).unwrap();
         let mut pts = Vec::with_capacity(n);
-        for s in &surfaces {
+        for s in surfaces {
             let m = (s.area / total * n as f64 * 0.99) as usize;
             let [[u0, u1], [v0, v1]] = s.extent;
             for _ in 0..m {
@@ -739,6 +788,26 @@ mod tests {
             r.candidates_tried
         );
         (e_rot, e_t, r)
+    }
+
+    #[test]
+    fn a_building_the_same_turned_half_round_keeps_both_poses() {
+        // The second column at the first one's half-turn image: the room maps onto itself
+        // turned 180° about its centre, so the points cannot choose and both poses go on.
+        let mut surfaces = design();
+        surfaces.retain(|s| s.id != "c2");
+        surfaces.extend(box_faces("c2", [4.0, 4.7, 0.0], [4.3, 5.0, 3.0], true));
+        let target = sample_surfaces(&surfaces, 0.03);
+        let g = pose(63.0, 0.4, -0.3, Vector3::new(120.0, -45.0, 3.0));
+        let scan = cloud_of(&g, &points_on(&surfaces, 30_000, 5));
+        let regs = register_candidates(&scan, &target, &RegisterOptions::default()).unwrap();
+        let turns: Vec<f64> = regs.iter().map(|r| errors(r, &g).0).collect();
+        assert!(regs.len() >= 2, "{turns:?}");
+        assert!(turns.iter().any(|&e| e <= 0.05), "{turns:?}");
+        assert!(
+            turns.iter().any(|&e| (e - 180.0).abs() <= 0.05),
+            "{turns:?}"
+        );
     }
 
     #[test]
