@@ -10,9 +10,7 @@
 //! measures the element's surfaces where it stands. Only moves the evidence clearly prefers
 //! are taken: a wall that grew at one end scores the same shifted or not, and stays; and since
 //! scan normals carry no sign, hits a place gets only by laying one face of the element on
-//! another's plane (a wall slid by its own thickness) count for neither place, nor do hits on
-//! a face whose scanned plane runs on past one of the face's convex edges (where the element
-//! stands its faces end at its corners; a face lying on a neighbour's plane does not). An
+//! another's plane (a wall slid by its own thickness) count for neither place. An
 //! element whose faces cannot tell its height (vertical faces only) takes the height of the
 //! floor the scan shows under its foot: a storey above a taller one stands raised.
 
@@ -61,17 +59,16 @@ pub struct ElementShift {
     pub support_shifted: f64,
 }
 
-/// Samples of one element's surfaces: positions and quantised normals, and the face (index
-/// into `surfaces`) of each.
-fn element_samples(surfaces: &[&Surface], budget: usize) -> (Vec<Sample>, Vec<usize>) {
+/// Samples of one element's surfaces: positions and quantised normals.
+fn element_samples(surfaces: &[&Surface], budget: usize) -> Vec<(Point3<f64>, [i8; 3])> {
     let area: f64 = surfaces.iter().map(|s| s.area).sum();
     if area.is_nan() || area <= 0.0 {
-        return (Vec::new(), Vec::new());
+        return Vec::new();
     }
     // Every face gets a few samples: narrow faces are the ones that fix the element in plan.
     let spacing = (area / budget as f64).sqrt().clamp(0.02, 0.5);
-    let (mut out, mut face) = (Vec::new(), Vec::new());
-    for (f, s) in surfaces.iter().enumerate() {
+    let mut out = Vec::new();
+    for s in surfaces {
         let target = crate::register::sample_surfaces(std::slice::from_ref(*s), spacing);
         let target = if target.len() < 8 {
             crate::register::sample_surfaces(std::slice::from_ref(*s), spacing / 3.0)
@@ -79,103 +76,7 @@ fn element_samples(surfaces: &[&Surface], budget: usize) -> (Vec<Sample>, Vec<us
             target
         };
         let n = quantise(&s.frame.normal.into_inner());
-        face.extend(std::iter::repeat_n(f, target.points.len()));
         out.extend(target.points.into_iter().map(|p| (p, n)));
-    }
-    (out, face)
-}
-
-/// A design sample: position and quantised normal.
-type Sample = (Point3<f64>, [i8; 3]);
-
-/// Points just beyond one edge of a face where the element turns away (a convex corner
-/// with another of its visible faces), in the face's plane, and the face's normal.
-struct CornerProbes {
-    face: usize,
-    normal: [i8; 3],
-    points: Vec<Point3<f64>>,
-}
-
-/// How far beyond a convex edge its probes lie, in occupancy cells: clear of the points of
-/// the face that turns away there, which lie behind the edge.
-const PROBE_CELLS: f64 = 1.5;
-
-/// The probes of every convex edge of the element's faces. Beyond such an edge, in the
-/// face's plane, there is nothing where the element stands: the scan plane ends there. A
-/// place where the scan plane runs on across the edge is a place where the face lies on
-/// something else's plane (a neighbour grown into the element's design place, a wall the
-/// column was moved along), which proves nothing about the element.
-fn corner_probes(surfaces: &[&Surface], beyond: f64) -> Vec<CornerProbes> {
-    const ON: f64 = 0.01;
-    let mut out = Vec::new();
-    for (f, a) in surfaces.iter().enumerate() {
-        let na = a.frame.normal.into_inner();
-        for ring in &a.rings {
-            for k in 0..ring.len() {
-                let (q0, q1) = (ring[k], ring[(k + 1) % ring.len()]);
-                let len = (q1 - q0).norm();
-                if len.is_nan() || len < 2.0 * beyond {
-                    continue;
-                }
-                let (p0, p1) = (a.frame.to_3d(&q0), a.frame.to_3d(&q1));
-                let mid = nalgebra::center(&p0, &p1);
-                // In-plane direction across the edge, away from the face.
-                let along = (p1 - p0) / len;
-                let mut out_dir = along.cross(&na);
-                let probe = |d: &Vector3<f64>| a.frame.to_2d(&(mid + d * beyond));
-                if crate::geom::point_in_surface(&a.rings, &probe(&out_dir)) {
-                    out_dir = -out_dir;
-                }
-                if crate::geom::point_in_surface(&a.rings, &probe(&out_dir)) {
-                    continue;
-                }
-                let convex = surfaces.iter().enumerate().any(|(g, b)| {
-                    let nb = b.frame.normal.into_inner();
-                    g != f
-                        && na.dot(&nb).abs() < 0.2
-                        && b.frame.height(&p0).abs() <= ON
-                        && b.frame.height(&p1).abs() <= ON
-                        && polygon_distance(&b.rings, &b.frame.to_2d(&mid)) <= ON
-                        // b lies behind a, and a behind b: the solid is between them.
-                        && (b.centroid - mid).dot(&na) < 0.0
-                        && (a.centroid - mid).dot(&nb) < 0.0
-                });
-                if !convex {
-                    continue;
-                }
-                let m = ((len / (2.0 * beyond)).floor() as usize).clamp(2, 24);
-                let points = (0..m)
-                    .map(|i| {
-                        let u = (i as f64 + 0.5) / m as f64;
-                        p0 + (p1 - p0) * u + out_dir * beyond
-                    })
-                    .collect();
-                out.push(CornerProbes {
-                    face: f,
-                    normal: quantise(&na),
-                    points,
-                });
-            }
-        }
-    }
-    out
-}
-
-/// The faces (indices) that lie on a plane running on across one of their convex edges
-/// with the element at `t`: at least half of that edge's probes are seen.
-fn run_on(occ: &Occupancy, probes: &[CornerProbes], faces: usize, t: &Vector3<f64>) -> Vec<bool> {
-    let mut out = vec![false; faces];
-    for c in probes {
-        let seen = c
-            .points
-            .iter()
-            .filter(|p| occ.hit(&(*p + t), &c.normal))
-            .count();
-        if 2 * seen >= c.points.len() {
-            if let Some(o) = out.get_mut(c.face) {
-                *o = true;
-            }
-        }
     }
     out
 }
@@ -247,7 +148,7 @@ pub fn locate_elements(
     let shifts = per
         .par_iter()
         .map(|ss| {
-            let (samples, face) = element_samples(ss, opts.samples);
+            let samples = element_samples(ss, opts.samples);
             if samples.len() < 8 {
                 return zero;
             }
@@ -324,24 +225,8 @@ pub fn locate_elements(
                 // thickness, slid one thickness, half-fits in place; a slab lifted by its
                 // thickness lays its underside on the floor. Each place is judged by the hits
                 // the other cannot claim so.
-                // Nor do hits on a face whose plane runs on past one of its convex edges: it
-                // lies there on something else's plane (a beam grown into a moved column's
-                // design place, a partition moved with it, the wall it was moved along).
-                let probes = corner_probes(ss, PROBE_CELLS * fine.cell());
-                let cut0 = run_on(&fine, &probes, ss.len(), &t0);
-                let cut = run_on(&fine, &probes, ss.len(), &t);
-                let on0 = Evidence {
-                    samples: &samples,
-                    face: &face,
-                    cut: &cut0,
-                };
-                let on = Evidence {
-                    samples: &samples,
-                    face: &face,
-                    cut: &cut,
-                };
-                let own0 = on0.bounded_hits(&fine, &t0) - explained(&fine, ss, &on0, &t0, &t);
-                let own = on.bounded_hits(&fine, &t) - explained(&fine, ss, &on, &t, &t0);
+                let own0 = s0 - explained(&fine, ss, &samples, &t0, &t);
+                let own = s - explained(&fine, ss, &samples, &t, &t0);
                 let absent = (own0 as f64) < 0.25 * total
                     && own as f64 >= 1.5 * own0 as f64 + 8.0
                     && own as f64 >= 0.15 * total;
@@ -485,43 +370,19 @@ fn with_floors_under(
     shifts
 }
 
-/// An element's samples at one place, with the faces whose plane runs on across a convex
-/// edge there (`cut`): their hits are not the element's.
-struct Evidence<'a> {
-    samples: &'a [Sample],
-    face: &'a [usize],
-    cut: &'a [bool],
-}
-
-impl Evidence<'_> {
-    /// The samples on faces not cut at this place.
-    fn kept(&self) -> impl Iterator<Item = &Sample> + '_ {
-        self.samples
-            .iter()
-            .zip(self.face)
-            .filter(|(_, f)| !self.cut.get(**f).copied().unwrap_or(false))
-            .map(|(s, _)| s)
-    }
-
-    /// Hits at `at` on faces not cut.
-    fn bounded_hits(&self, occ: &Occupancy, at: &Vector3<f64>) -> usize {
-        self.kept().filter(|(p, n)| occ.hit(&(p + at), n)).count()
-    }
-}
-
-/// How many samples seen at `from` (on faces not cut there) land on another parallel face of
-/// the same element placed at `to` (within a cell of its plane and outline). Only another
-/// face: on its own face the overlap is what an element that grew shows in place and moved
-/// alike.
+/// How many samples seen at `from` land on another parallel face of the same element placed
+/// at `to` (within a cell of its plane and outline). Only another face: on its own face the
+/// overlap is what an element that grew shows in place and moved alike.
 fn explained(
     occ: &Occupancy,
     surfaces: &[&Surface],
-    at: &Evidence,
+    samples: &[(Point3<f64>, [i8; 3])],
     from: &Vector3<f64>,
     to: &Vector3<f64>,
 ) -> usize {
     let tol = occ.cell();
-    at.kept()
+    samples
+        .iter()
         .filter(|(p, n)| {
             let q = p + from;
             let qn = Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
@@ -870,75 +731,6 @@ mod tests {
         // suppresses its neighbour; the fine grid is flat 6 cm off a face, so descent alone
         // from 0.24 finds nothing.
         assert_wall_found(3.245, 0.15, 0.30);
-    }
-
-    #[test]
-    fn a_face_on_a_plane_that_runs_on_past_its_corner_is_cut() {
-        // Where the column stands its faces end at its corners; a wall face through its
-        // design place runs on past them, so the face lying on it proves nothing.
-        let (surfaces, own) = column_cloud(Vector3::zeros());
-        let faces: Vec<&Surface> = surfaces.iter().collect();
-        let occ = Occupancy::new(&own, 0.025);
-        let probes = corner_probes(&faces, PROBE_CELLS * occ.cell());
-        assert!(probes.len() >= 8, "{} convex edges", probes.len());
-        let cut = run_on(&occ, &probes, faces.len(), &Vector3::zeros());
-        assert!(
-            cut.iter().all(|c| !c),
-            "its own faces end at its corners: {cut:?}"
-        );
-
-        let (_, wall) = box_built_at([-2.0, -0.2, 0.0], [2.0, 0.0, 3.0], Vector3::zeros());
-        let occ = Occupancy::new(&wall, 0.025);
-        let cut = run_on(&occ, &probes, faces.len(), &Vector3::zeros());
-        for (f, c) in faces.iter().zip(&cut) {
-            // The wall's face y = 0 is the plane of the column's -y face, and its top and
-            // bottom run on past the column's top and bottom across the edge at y = 0.
-            let on_wall = f.frame.normal.y < -0.9 || f.frame.normal.z.abs() > 0.9;
-            assert_eq!(*c, on_wall, "{:?}", f.frame.normal);
-        }
-    }
-
-    #[test]
-    fn a_column_moved_along_its_wall_with_its_strips_unseen_is_found_there() {
-        // Scan normals bend on 5 cm strips, so few of them are seen; the big faces slide onto
-        // the wall's planes at the design place and fit there as well as where it stands.
-        let (surfaces, _) = column_in_wall(1.0, 1.3);
-        let built = {
-            use crate::design::surfaces::tests::{box_mesh, design_of};
-            let layout = design_of(&[
-                box_mesh("c", [0.0, 1.3, 0.0], [0.3, 1.6, 3.0]),
-                box_mesh("w", [0.05, -3.0, 0.0], [0.25, 6.0, 3.0]),
-            ]);
-            let mut v = crate::design::surfaces::visible_surfaces(&layout, &Default::default());
-            // Of the column's four strips only the upper fifth of one is seen.
-            let mut first = true;
-            v.retain_mut(|s| {
-                if s.element != 0 || s.frame.normal.y.abs() < 0.9 {
-                    return true;
-                }
-                if std::mem::take(&mut first) {
-                    s.rings = vec![s.rings[0]
-                        .iter()
-                        .map(|q| {
-                            let mut p = s.frame.to_3d(q);
-                            p.z = p.z.max(2.4);
-                            s.frame.to_2d(&p)
-                        })
-                        .collect()];
-                    s.area *= 0.2;
-                    return true;
-                }
-                false
-            });
-            v
-        };
-        let shifts = locate_elements(&surfaces, &sampled(&built), 2, &LocateOptions::default());
-        assert!(
-            (shifts[0].shift - Vector3::new(0.0, 0.3, 0.0)).norm() < 0.03,
-            "found {:?}",
-            shifts[0].shift
-        );
-        assert_eq!(shifts[1].shift, Vector3::zeros(), "the wall stays");
     }
 
     #[test]
