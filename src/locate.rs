@@ -519,32 +519,49 @@ pub fn displaced(surfaces: &[Surface], shifts: &[ElementShift]) -> Vec<Surface> 
 fn surface_moves(surfaces: &[Surface], shifts: &[ElementShift]) -> Vec<Vector3<f64>> {
     const ON: f64 = 0.01;
     let shift_of = |e: usize| shifts.get(e).map_or_else(Vector3::zeros, |s| s.shift);
+    let in_plan = |e: usize| shift_of(e).xy().norm() > 0.0;
+    // Nothing moved in plan (the usual check): every face is where its element is.
+    if !shifts.iter().any(|s| s.shift.xy().norm() > 0.0) {
+        return surfaces.iter().map(|s| shift_of(s.element)).collect();
+    }
+    let upright: Vec<&Surface> = surfaces
+        .iter()
+        .filter(|f| f.frame.normal.z.abs() < 0.2)
+        .collect();
     surfaces
         .iter()
         .map(|s| {
             let own = shift_of(s.element);
-            if own.xy().norm() > 0.0 || s.frame.normal.z.abs() < 0.9 {
+            if in_plan(s.element) || s.frame.normal.z.abs() < 0.9 {
                 return own;
             }
             let Some(ring) = s.rings.first() else {
                 return own;
             };
-            // Upright faces of other elements standing on an edge of this face.
-            let mut touching: Vec<&Surface> = Vec::new();
-            for k in 0..ring.len() {
-                let (p0, p1) = (
-                    s.frame.to_3d(&ring[k]),
-                    s.frame.to_3d(&ring[(k + 1) % ring.len()]),
-                );
-                let mid = nalgebra::center(&p0, &p1);
-                touching.extend(surfaces.iter().filter(|f| {
-                    f.element != s.element
-                        && f.frame.normal.z.abs() < 0.2
-                        && f.frame.height(&p0).abs() <= ON
-                        && f.frame.height(&p1).abs() <= ON
-                        && polygon_distance(&f.rings, &f.frame.to_2d(&mid)) <= ON
-                }));
+            let edges: Vec<(Point3<f64>, Point3<f64>)> = (0..ring.len())
+                .map(|k| {
+                    (
+                        s.frame.to_3d(&ring[k]),
+                        s.frame.to_3d(&ring[(k + 1) % ring.len()]),
+                    )
+                })
+                .collect();
+            let stands_on = |f: &Surface| {
+                f.element != s.element
+                    && edges.iter().any(|(p0, p1)| {
+                        f.frame.height(p0).abs() <= ON
+                            && f.frame.height(p1).abs() <= ON
+                            && polygon_distance(&f.rings, &f.frame.to_2d(&nalgebra::center(p0, p1)))
+                                <= ON
+                    })
+            };
+            // Only faces that a moved element stands on can follow one.
+            if !upright.iter().any(|f| in_plan(f.element) && stands_on(f)) {
+                return own;
             }
+            // Upright faces of other elements standing on an edge of this face.
+            let touching: Vec<&Surface> =
+                upright.iter().copied().filter(|f| stands_on(f)).collect();
             let mut m = own;
             let mut done: Vec<Vector3<f64>> = Vec::new();
             for f in &touching {
