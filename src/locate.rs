@@ -497,7 +497,8 @@ fn coarse_candidates(
 }
 
 /// The surfaces moved with their elements (frames and centroids translated; polygons, which
-/// live in the frame, unchanged), and the faces that follow a neighbour (see [`surface_moves`]).
+/// live in the frame, unchanged); a slab's level face that a moved element stands on, with
+/// nothing bounding it on the far side, follows that element (a ledge outside a moved wall).
 pub fn displaced(surfaces: &[Surface], shifts: &[ElementShift]) -> Vec<Surface> {
     surfaces
         .iter()
