@@ -401,10 +401,19 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
     // Poses the points alone cannot tell apart are each carried through segmentation,
     // location and matching; the one under which more design surfaces are found wins (the
     // best-registered first on a tie).
+    let match_opts = crate::matching::MatchOptions::default();
     let mut stage = [0.0f64; 3];
     let mut best: Option<(crate::register::Registration, Placed)> = None;
     for reg in regs {
-        let placed = place(&cloud, &reg, &design, opts, progress, &mut stage);
+        let placed = place(
+            &cloud,
+            &reg,
+            &design,
+            opts,
+            &match_opts,
+            progress,
+            &mut stage,
+        );
         if best
             .as_ref()
             .is_none_or(|(_, b)| placed.found() > b.found())
@@ -425,7 +434,6 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         located,
         matching,
     } = placed;
-    let match_opts = crate::matching::MatchOptions::default();
 
     let t = Instant::now();
     let assigned: Vec<Vec<u32>> = matching
@@ -532,6 +540,7 @@ fn place(
     reg: &crate::register::Registration,
     design: &PreparedDesign,
     opts: &CheckOptions,
+    match_opts: &crate::matching::MatchOptions,
     progress: &dyn Progress,
     stage: &mut [f64; 3],
 ) -> Placed {
@@ -565,12 +574,7 @@ fn place(
 
     let t = Instant::now();
     progress.start("match", Some(design.surfaces.len() as u64));
-    let matching = crate::matching::match_surfaces(
-        &located,
-        &registered,
-        &regions,
-        &crate::matching::MatchOptions::default(),
-    );
+    let matching = crate::matching::match_surfaces(&located, &registered, &regions, match_opts);
     progress.finish("match");
     stage[2] += t.elapsed().as_secs_f64();
     Placed {
