@@ -225,16 +225,21 @@ pub fn locate_elements(
                 // thickness, slid one thickness, half-fits in place; a slab lifted by its
                 // thickness lays its underside on the floor. Each place is judged by the hits
                 // the other cannot claim so.
-                let own0 = s0 - explained(&fine, ss, &samples, &t0, &t);
-                let own = s - explained(&fine, ss, &samples, &t, &t0);
+                let claimed0 = explained(&fine, ss, &samples, &t0, &t);
+                let claimed = explained(&fine, ss, &samples, &t, &t0);
+                let count = |m: &[bool]| m.iter().filter(|&&c| c).count();
+                let own0 = s0 - count(&claimed0);
+                let own = s - count(&claimed);
                 let absent = (own0 as f64) < 0.25 * total
                     && own as f64 >= 1.5 * own0 as f64 + 8.0
                     && own as f64 >= 0.15 * total;
                 // Or absent as far as the faces that can tell: a column moved along the wall
                 // it stands in keeps its faces parallel to the move on the wall's planes, so
-                // only the faces across the move (its 5 cm strips) show where it went.
-                let across =
-                    s as f64 >= 1.5 * s0 as f64 + 8.0 && absent_across(&fine, &samples, &t0, &t);
+                // only the faces across the move (its 5 cm strips) show where it went. Moved
+                // by its own width, its strips at the design place lie on its built strips
+                // facing the other way: those hits, too, count for neither place.
+                let across = own as f64 >= 1.5 * own0 as f64 + 8.0
+                    && absent_across(&fine, &samples, (&t0, &claimed0), (&t, &claimed));
                 let clear = (absent || across)
                     && s as f64 >= 0.95 * top as f64
                     && s as f64 >= 0.15 * total
@@ -370,8 +375,8 @@ fn with_floors_under(
     shifts
 }
 
-/// How many samples seen at `from` land on another parallel face of the same element placed
-/// at `to` (within a cell of its plane and outline). Only another face: on its own face the
+/// Which samples seen at `from` land on another parallel face of the same element placed at
+/// `to` (within a cell of its plane and outline). Only another face: on its own face the
 /// overlap is what an element that grew shows in place and moved alike.
 fn explained(
     occ: &Occupancy,
@@ -379,11 +384,11 @@ fn explained(
     samples: &[(Point3<f64>, [i8; 3])],
     from: &Vector3<f64>,
     to: &Vector3<f64>,
-) -> usize {
+) -> Vec<bool> {
     let tol = occ.cell();
     samples
         .iter()
-        .filter(|(p, n)| {
+        .map(|(p, n)| {
             let q = p + from;
             let qn = Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
             let l = qn.norm();
@@ -397,16 +402,18 @@ fn explained(
                         && polygon_distance(&s.rings, &s.frame.to_2d(&local)) <= tol
                 })
         })
-        .count()
+        .collect()
 }
 
 /// True when the samples on faces across the move `from → to` (weighted by the square of
-/// their normal's share along it) are mostly unseen at `from` and mostly seen at `to`.
+/// their normal's share along it) are mostly unseen at `from` and mostly seen at `to`. Each
+/// place comes with the samples whose hits there the other place explains, which count for
+/// neither.
 fn absent_across(
     occ: &Occupancy,
     samples: &[(Point3<f64>, [i8; 3])],
-    from: &Vector3<f64>,
-    to: &Vector3<f64>,
+    (from, claimed_from): (&Vector3<f64>, &[bool]),
+    (to, claimed_to): (&Vector3<f64>, &[bool]),
 ) -> bool {
     let d = to - from;
     let len = d.norm();
@@ -415,13 +422,13 @@ fn absent_across(
     }
     let d = d / len;
     let (mut total, mut at_from, mut at_to) = (0.0, 0.0, 0.0);
-    for (p, n) in samples {
+    for (i, (p, n)) in samples.iter().enumerate() {
         let c = share_along(n, &d);
         total += c;
-        if occ.hit(&(p + from), n) {
+        if !claimed_from.get(i).copied().unwrap_or(false) && occ.hit(&(p + from), n) {
             at_from += c;
         }
-        if occ.hit(&(p + to), n) {
+        if !claimed_to.get(i).copied().unwrap_or(false) && occ.hit(&(p + to), n) {
             at_to += c;
         }
     }
@@ -674,6 +681,27 @@ mod tests {
         let (surfaces, cloud) = column_in_wall(1.0, 1.0);
         let shifts = locate_elements(&surfaces, &cloud, 2, &LocateOptions::default());
         assert_eq!(shifts[0].shift, Vector3::zeros());
+    }
+
+    #[test]
+    fn a_column_built_its_own_width_along_its_wall_is_found_there() {
+        // Moved 0.3 m, its width, its design strips on one side lie on its built strips on
+        // the other: hits that only say where the built strips are. A scan's 3 mm noise.
+        use rand::{rngs::SmallRng, Rng, SeedableRng};
+        let mut rng = SmallRng::seed_from_u64(3);
+        for (y0, dy) in [(1.0, 0.3), (1.013, 0.3), (0.991, -0.3)] {
+            let (surfaces, mut cloud) = column_in_wall(y0, y0 + dy);
+            for (p, n) in cloud.positions.iter_mut().zip(&cloud.normals) {
+                *p += n * rng.random_range(-0.003..0.003);
+            }
+            let shifts = locate_elements(&surfaces, &cloud, 2, &LocateOptions::default());
+            assert!(
+                (shifts[0].shift - Vector3::new(0.0, dy, 0.0)).norm() < 0.03,
+                "at {y0} found {:?}",
+                shifts[0]
+            );
+            assert_eq!(shifts[1].shift, Vector3::zeros(), "the wall stays");
+        }
     }
 
     #[test]

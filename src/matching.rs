@@ -637,6 +637,9 @@ fn antiparallel_overlap(a: &Footprint, b: &Footprint, cos_max: f64, margin: f64)
         .all(|k| bb[k][0] <= a.bbox[k][1] + 2.0 * margin && a.bbox[k][0] <= bb[k][1] + 2.0 * margin)
 }
 
+/// Overlap in plan, m, below which two opposite faces only meet at an edge.
+const EDGE_CONTACT: f64 = 0.01;
+
 /// Greedy global assignment by cost; returns, per surface, its regions.
 fn assign(
     cands: &[Candidate],
@@ -660,8 +663,12 @@ fn assign(
                 && !theirs.is_empty()
                 && antiparallel_overlap(fs, &feet[t], cos_max, opts.footprint_margin)
                 && theirs.iter().any(|o| {
+                    // One region on both faces of a thin element only where they lie over
+                    // each other: faces that merely meet at an edge in plan (a partition's top
+                    // beside the soffit of a beam raised to its height) share a coplanar
+                    // region, which the points' footprints split.
                     if o.region == c.region {
-                        return true;
+                        return antiparallel_overlap(fs, &feet[t], cos_max, -EDGE_CONTACT);
                     }
                     // Order along this surface's normal must be the design's order.
                     let h = fs.s.frame.height(&feet[t].s.centroid);
@@ -1360,6 +1367,48 @@ mod tests {
             w.distance,
             c.distance
         );
+    }
+
+    #[test]
+    fn a_partition_top_and_a_soffit_beside_it_share_their_coplanar_region() {
+        // Walls 15 cm taller lift the beam: its soffit strip comes to the height of the
+        // partition top it meets at an edge, and the two read as one region with no sign.
+        let mut rng = SmallRng::seed_from_u64(31);
+        let top = rect_surface("w:0", 0, [0.3, 0.0, 2.75], [3.0, 0.15, 2.75], 1.0);
+        let soffit = rect_surface("b:0", 1, [0.0, -1.0, 2.75], [0.3, 1.0, 2.75], -1.0);
+        let mut pts = Vec::new();
+        rect(
+            &mut rng,
+            [0.3, 0.0, 2.75],
+            [3.0, 0.15, 2.75],
+            S,
+            SIGMA,
+            &mut pts,
+        );
+        rect(
+            &mut rng,
+            [0.0, -1.0, 2.75],
+            [0.3, 1.0, 2.75],
+            S,
+            SIGMA,
+            &mut pts,
+        );
+        let (cloud, regions, m) = run(&[top, soffit], pts);
+        assert_eq!(regions.len(), 1);
+        let t = m.per_surface[0].as_ref().expect("partition top");
+        let b = m.per_surface[1].as_ref().expect("soffit");
+        assert_eq!(
+            (t.region_label.as_str(), b.region_label.as_str()),
+            ("r0", "r0")
+        );
+        assert!(t
+            .points
+            .iter()
+            .all(|&i| cloud.positions[i as usize].x >= 0.29));
+        assert!(b
+            .points
+            .iter()
+            .all(|&i| cloud.positions[i as usize].x <= 0.31));
     }
 
     #[test]

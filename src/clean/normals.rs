@@ -8,7 +8,8 @@ use super::knn::Knn;
 use crate::geom::{Matrix3, Point3, Vector3};
 use nalgebra::SymmetricEigen;
 
-/// Normals and surface variation (λ0 / (λ0 + λ1 + λ2), 0 on a perfect plane, 1/3 isotropic).
+/// Normals and surface variation (λ0 / (λ0 + λ1 + λ2) of the k neighbours, 0 on a perfect plane,
+/// 1/3 isotropic).
 #[derive(Debug, Clone, Default)]
 pub struct Normals {
     /// Unit normals, one per point.
@@ -20,6 +21,12 @@ pub struct Normals {
 /// The PCA normal of a neighbourhood: the eigenvector of the smallest covariance eigenvalue,
 /// with the surface variation. `None` for fewer than 3 points.
 pub fn pca_normal(pts: &[Point3<f64>]) -> Option<(Vector3<f64>, f64)> {
+    pca(pts).map(|(n, c, _)| (n, c))
+}
+
+/// Normal, surface variation and smallest eigenvalue of the scatter matrix (the sum of squared
+/// distances from the fitted plane).
+fn pca(pts: &[Point3<f64>]) -> Option<(Vector3<f64>, f64, f64)> {
     if pts.len() < 3 {
         return None;
     }
@@ -41,16 +48,13 @@ pub fn pca_normal(pts: &[Point3<f64>]) -> Option<(Vector3<f64>, f64)> {
         );
     let n = eig.eigenvectors.column(imin).into_owned();
     let total: f64 = eig.eigenvalues.iter().map(|l| l.max(0.0)).sum();
-    let curv = if total > 0.0 {
-        eig.eigenvalues[imin].max(0.0) / total
-    } else {
-        0.0
-    };
+    let l0 = eig.eigenvalues[imin].max(0.0);
+    let curv = if total > 0.0 { l0 / total } else { 0.0 };
     let len = n.norm();
     if !len.is_finite() || len == 0.0 {
         return None;
     }
-    Some((n / len, curv))
+    Some((n / len, curv, l0))
 }
 
 /// Estimates a normal for every point from its `k` nearest neighbours (itself included).
@@ -63,41 +67,149 @@ pub fn estimate_normals(positions: &[Point3<f64>], k: usize) -> Normals {
 }
 
 /// [`estimate_normals`] with a tree already built on `positions` (ICP searches the same one).
+///
+/// A neighbourhood that straddles an edge gives a PCA normal bent towards the other face: on a
+/// column's 5 cm strip, two or three points wide at a 2 cm spacing, by 30° or more, so that the
+/// strip no longer reads as a face at all. Where the plane fit is clearly worse than the scan's
+/// noise, the normal is taken from the plane through the point that most of its neighbours lie
+/// on instead (the point's own face), refitted to those neighbours.
 pub fn estimate_normals_with(tree: &Knn, positions: &[Point3<f64>], k: usize) -> Normals {
     if positions.is_empty() {
         return Normals::default();
     }
+    let k = k.max(3);
     let centroid =
         positions.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / positions.len() as f64;
+    let noise = plane_noise(tree, positions, k);
     let (normals, curvature) = tree
-        .map_self_knn(positions, k.max(3), |i, nb| {
-            oriented_normal(positions, i, nb, &centroid)
+        .map_self_knn(positions, k, |i, nb| {
+            let pts: Vec<Point3<f64>> = nb
+                .iter()
+                .filter_map(|&(j, _)| positions.get(j).copied())
+                .collect();
+            let Some(fit) = plane_fit(&pts) else {
+                return (Vector3::z(), 1.0 / 3.0);
+            };
+            let fit = match positions.get(i) {
+                // The curvature stays the neighbourhood's: the point still sits at an edge.
+                Some(p) if fit.rms > (EDGE_RMS * noise).max(MIN_RMS) => {
+                    sharp_fit(p, &pts, (INLIER * noise).max(MIN_INLIER)).map_or(fit, |s| PlaneFit {
+                        curvature: fit.curvature,
+                        ..s
+                    })
+                }
+                _ => fit,
+            };
+            orient(fit, positions.get(i), &centroid)
         })
         .into_iter()
         .unzip();
     Normals { normals, curvature }
 }
 
-/// The PCA normal of point `i` from its neighbour list, pointing away from `centroid`; +Z and
-/// curvature 1/3 without a usable neighbourhood.
-pub(crate) fn oriented_normal(
-    positions: &[Point3<f64>],
-    i: usize,
-    nb: &[(usize, f64)],
-    centroid: &Vector3<f64>,
-) -> (Vector3<f64>, f64) {
-    let pts: Vec<Point3<f64>> = nb
+/// A neighbourhood's plane fit counts as straddling an edge beyond this multiple of the noise.
+const EDGE_RMS: f64 = 2.0;
+/// Inlier band of the point's own face, in multiples of the noise.
+const INLIER: f64 = 2.5;
+/// Floors for scans without measurable noise (meshes, synthetic clouds), m.
+const MIN_RMS: f64 = 1e-4;
+const MIN_INLIER: f64 = 5e-4;
+
+/// A least-squares plane through a neighbourhood.
+#[derive(Debug, Clone, Copy)]
+struct PlaneFit {
+    normal: Vector3<f64>,
+    /// Surface variation λ0 / (λ0 + λ1 + λ2).
+    curvature: f64,
+    /// RMS distance of the points from the plane, m.
+    rms: f64,
+}
+
+fn plane_fit(pts: &[Point3<f64>]) -> Option<PlaneFit> {
+    let (normal, curvature, l0) = pca(pts)?;
+    Some(PlaneFit {
+        normal,
+        curvature,
+        rms: (l0 / pts.len() as f64).sqrt(),
+    })
+}
+
+/// The scan's noise across a face: the median RMS of the plane fits of a spread-out sample of
+/// neighbourhoods (most lie inside a face, so the median is a flat one's).
+fn plane_noise(tree: &Knn, positions: &[Point3<f64>], k: usize) -> f64 {
+    let stride = (positions.len() / 4000).max(1);
+    let mut rms: Vec<f64> = positions
         .iter()
-        .filter_map(|&(j, _)| positions.get(j).copied())
+        .step_by(stride)
+        .filter_map(|p| {
+            let pts: Vec<Point3<f64>> = tree
+                .nearest_k(p, k)
+                .into_iter()
+                .filter_map(|(j, _)| positions.get(j).copied())
+                .collect();
+            plane_fit(&pts).map(|f| f.rms)
+        })
         .collect();
-    let p = positions.get(i).map_or(*centroid, |p| p.coords);
-    match pca_normal(&pts) {
-        Some((n, c)) => {
-            let n = if n.dot(&(p - centroid)) < 0.0 { -n } else { n };
-            (n, c)
-        }
-        None => (Vector3::z(), 1.0 / 3.0),
+    if rms.is_empty() {
+        return 0.0;
     }
+    let mid = rms.len() / 2;
+    let (_, m, _) = rms.select_nth_unstable_by(mid, f64::total_cmp);
+    *m
+}
+
+/// Neighbours tried as the two other points of a candidate plane through the point.
+const SHARP_PAIRS_FROM: usize = 10;
+/// Fewest neighbours the point's own face must hold, besides the point.
+const SHARP_MIN_INLIERS: usize = 5;
+
+/// The plane through `p` that most of `pts` lie on (within `tol`), refitted to them: the face a
+/// point beside an edge belongs to. `None` when no such plane holds enough of them.
+fn sharp_fit(p: &Point3<f64>, pts: &[Point3<f64>], tol: f64) -> Option<PlaneFit> {
+    let others: Vec<Vector3<f64>> = pts
+        .iter()
+        .map(|q| q - p)
+        .filter(|d| d.norm_squared() > 0.0)
+        .collect();
+    let m = others.len().min(SHARP_PAIRS_FROM);
+    let mut best: Option<(usize, Vector3<f64>)> = None;
+    for a in 0..m {
+        for b in a + 1..m {
+            let c = others[a].cross(&others[b]);
+            let l = c.norm();
+            // Nearly collinear triples fix no plane (sin of the angle below 0.3).
+            if l.is_nan() || l <= 0.3 * others[a].norm() * others[b].norm() {
+                continue;
+            }
+            let n = c / l;
+            let count = others.iter().filter(|d| n.dot(d).abs() <= tol).count();
+            if best.is_none_or(|(bc, _)| count > bc) {
+                best = Some((count, n));
+            }
+        }
+    }
+    let (count, n) = best?;
+    if count < SHARP_MIN_INLIERS {
+        return None;
+    }
+    let mut face: Vec<Point3<f64>> = vec![*p];
+    face.extend(
+        others
+            .iter()
+            .filter(|d| n.dot(d).abs() <= tol)
+            .map(|d| p + d),
+    );
+    plane_fit(&face)
+}
+
+fn orient(fit: PlaneFit, p: Option<&Point3<f64>>, centroid: &Vector3<f64>) -> (Vector3<f64>, f64) {
+    let p = p.map_or(*centroid, |p| p.coords);
+    let n = if fit.normal.dot(&(p - centroid)) < 0.0 {
+        -fit.normal
+    } else {
+        fit.normal
+    };
+    (n, fit.curvature)
 }
 
 #[cfg(test)]
@@ -140,6 +252,44 @@ mod tests {
         // Points at the edge see both planes: clearly non-planar neighbourhoods.
         let mean_edge = edge_curv.iter().sum::<f64>() / edge_curv.len() as f64;
         assert!(mean_edge > 0.02, "edge curvature {mean_edge}");
+    }
+
+    #[test]
+    fn a_column_strip_two_points_wide_keeps_its_own_normal() {
+        // A wall x = 0 with a column standing 5 cm proud of it: the strip y = 0.5 (normal y)
+        // joins the wall to the column face x = 0.05. At a 2 cm spacing the strip is three
+        // points wide, and every PCA neighbourhood of its middle points reaches both faces.
+        let mut rng = SmallRng::seed_from_u64(9);
+        let mut pts = Vec::new();
+        let mut jitter = || rng.random_range(-0.0015..0.0015);
+        for k in 0..60 {
+            let z = k as f64 * 0.02;
+            for j in 0..26 {
+                pts.push(Point3::new(jitter(), j as f64 * 0.02, z));
+            }
+            for j in 0..16 {
+                pts.push(Point3::new(0.05 + jitter(), 0.5 + j as f64 * 0.02, z));
+            }
+            for i in 1..3 {
+                pts.push(Point3::new(i as f64 * 0.02, 0.5 + jitter(), z + 0.01));
+            }
+        }
+        let nr = estimate_normals(&pts, 16);
+        let strip: Vec<f64> = pts
+            .iter()
+            .zip(&nr.normals)
+            .filter(|(p, _)| p.x > 0.015 && p.x < 0.035 && p.z > 0.1 && p.z < 1.0)
+            .map(|(_, n)| n.y.abs())
+            .collect();
+        assert!(strip.len() > 40);
+        let worst = strip.iter().copied().fold(1.0, f64::min);
+        assert!(worst > 0.97, "strip normal |y| as low as {worst}");
+        // The faces either side stay as they were.
+        for (p, n) in pts.iter().zip(&nr.normals) {
+            if p.z > 0.1 && p.z < 1.0 && (p.y < 0.44 || p.y > 0.56) {
+                assert!(n.x.abs() > 0.99, "face normal {n:?} at {p:?}");
+            }
+        }
     }
 
     #[test]
