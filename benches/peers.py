@@ -92,8 +92,11 @@ def summary(path):
         print(f"{label:<34} {r['wall']:>8.2f} {stage:>8} {r['rss']:>13.0f}  {r['extra']}")
 
     def ratio(a, b, what, key="wall"):
-        if a in rows and b in rows and rows[b][key]:
+        # A peer that failed has no stage time: say so instead of dividing by None.
+        if a in rows and b in rows and rows[a][key] and rows[b][key]:
             print(f"  {what}: {rows[a][key] / rows[b][key]:.2f}x")
+        else:
+            print(f"  {what}: not measured (a run failed; see its log)")
 
     print("ratios (lower is better for plumb):")
     for size in sorted({lab.split()[-1] for lab in rows if lab.startswith("plumb check las")}):

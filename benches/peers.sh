@@ -35,6 +35,10 @@ install_peers() {
         apt-get update -q
         DEBIAN_FRONTEND=noninteractive apt-get install -y -q cloudcompare xvfb xauth time
     fi
+    # Open3D's wheel links libusb, which a minimal Debian lacks (its import fails without it).
+    if ! ldconfig -p | grep -q 'libusb-1.0.so.0'; then
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -q libusb-1.0-0
+    fi
     if [ ! -x "$VENV/bin/python" ]; then python3 -m venv "$VENV"; fi
     "$VENV/bin/python" -c 'import open3d, laspy, lazrs' 2>/dev/null ||
         "$VENV/bin/pip" install -q open3d 'laspy[lazrs]'
