@@ -31,12 +31,84 @@ fn pca(pts: &[Point3<f64>]) -> Option<(Vector3<f64>, f64, f64)> {
         return None;
     }
     let c = pts.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / pts.len() as f64;
-    let mut m = Matrix3::zeros();
+    // The six distinct entries only: the outer products are most of a small fit's cost.
+    let mut e = [0.0f64; 6];
     for p in pts {
         let d = p.coords - c;
-        m += d * d.transpose();
+        e[0] += d.x * d.x;
+        e[1] += d.x * d.y;
+        e[2] += d.x * d.z;
+        e[3] += d.y * d.y;
+        e[4] += d.y * d.z;
+        e[5] += d.z * d.z;
     }
-    let eig = SymmetricEigen::new(m);
+    let m = Matrix3::new(e[0], e[1], e[2], e[1], e[3], e[4], e[2], e[4], e[5]);
+    let (n, l0, total) = smallest_eigen(&m).or_else(|| eigen_by_iteration(&m))?;
+    let curv = if total > 0.0 { l0 / total } else { 0.0 };
+    Some((n, curv, l0))
+}
+
+/// The unit eigenvector of a symmetric positive semi-definite 3×3 matrix's smallest eigenvalue,
+/// that eigenvalue and the trace (clamped at zero), in closed form: several times faster than an
+/// iterative decomposition, and normals are computed for every point of every scan. `None` when
+/// the smallest eigenvalue is not separated from the middle one (a line or a ball of points has
+/// no normal direction the closed form can pin down).
+fn smallest_eigen(m: &Matrix3<f64>) -> Option<(Vector3<f64>, f64, f64)> {
+    let trace = m.trace();
+    // Scale to unit size so that the thresholds below are relative.
+    let s = m.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    if !(s.is_finite() && s > 0.0) {
+        return None;
+    }
+    let a = m / s;
+    let q = a.trace() / 3.0;
+    let p1 = a[(0, 1)].powi(2) + a[(0, 2)].powi(2) + a[(1, 2)].powi(2);
+    let p2 = (a[(0, 0)] - q).powi(2) + (a[(1, 1)] - q).powi(2) + (a[(2, 2)] - q).powi(2) + 2.0 * p1;
+    let p = (p2 / 6.0).sqrt();
+    if p < 1e-12 {
+        return None;
+    }
+    let b = (a - Matrix3::identity() * q) / p;
+    let r = (b.determinant() / 2.0).clamp(-1.0, 1.0);
+    let phi = r.acos() / 3.0;
+    let l_min = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+    let l_max = q + 2.0 * p * phi.cos();
+    let l_mid = 3.0 * q - l_max - l_min;
+    // A near-double smallest eigenvalue leaves the null space of A − λI two-dimensional.
+    if l_mid - l_min < 1e-9 * (l_max - l_min).max(1e-300) || l_mid - l_min < 1e-12 {
+        return None;
+    }
+    let mut k = a;
+    for i in 0..3 {
+        k[(i, i)] -= l_min;
+    }
+    let (r0, r1, r2) = (
+        k.row(0).transpose(),
+        k.row(1).transpose(),
+        k.row(2).transpose(),
+    );
+    let c = [r0.cross(&r1), r0.cross(&r2), r1.cross(&r2)];
+    let best = c.iter().copied().fold(Vector3::zeros(), |b, v| {
+        if v.norm_squared() > b.norm_squared() {
+            v
+        } else {
+            b
+        }
+    });
+    let len = best.norm();
+    if !(len.is_finite() && len > 0.0) {
+        return None;
+    }
+    let n = best / len;
+    // The Rayleigh quotient gives the small eigenvalue to full precision (the closed form only
+    // to a rounding of the large ones), which a flat mesh's curvature needs.
+    let l0 = n.dot(&(m * n)).max(0.0);
+    Some((n, l0, trace.max(0.0)))
+}
+
+/// The iterative decomposition, for the matrices [`smallest_eigen`] leaves alone.
+fn eigen_by_iteration(m: &Matrix3<f64>) -> Option<(Vector3<f64>, f64, f64)> {
+    let eig = SymmetricEigen::new(*m);
     // nalgebra does not sort eigenvalues: pick the smallest explicitly.
     let (imin, _) = eig
         .eigenvalues
@@ -49,12 +121,11 @@ fn pca(pts: &[Point3<f64>]) -> Option<(Vector3<f64>, f64, f64)> {
     let n = eig.eigenvectors.column(imin).into_owned();
     let total: f64 = eig.eigenvalues.iter().map(|l| l.max(0.0)).sum();
     let l0 = eig.eigenvalues[imin].max(0.0);
-    let curv = if total > 0.0 { l0 / total } else { 0.0 };
     let len = n.norm();
     if !len.is_finite() || len == 0.0 {
         return None;
     }
-    Some((n / len, curv, l0))
+    Some((n / len, l0, total))
 }
 
 /// Estimates a normal for every point from its `k` nearest neighbours (itself included).
@@ -216,6 +287,48 @@ fn orient(fit: PlaneFit, p: Option<&Point3<f64>>, centroid: &Vector3<f64>) -> (V
 mod tests {
     use super::*;
     use rand::{rngs::SmallRng, Rng, SeedableRng};
+
+    #[test]
+    fn closed_form_eigen_agrees_with_the_iterative_one() {
+        let mut rng = SmallRng::seed_from_u64(11);
+        let mut closed = 0;
+        for case in 0..2000 {
+            // Flat to round neighbourhoods, at metre and millimetre sizes, far from the origin.
+            let flat = [1.0, 1e-2, 1e-4, 1e-7][case % 4];
+            let size = [1.0, 1e-3][case / 4 % 2];
+            let rot = nalgebra::Rotation3::from_euler_angles(
+                rng.random_range(0.0..6.3),
+                rng.random_range(0.0..6.3),
+                rng.random_range(0.0..6.3),
+            );
+            let pts: Vec<Point3<f64>> = (0..16)
+                .map(|_| {
+                    let v = Vector3::new(
+                        rng.random_range(-1.0..1.0),
+                        rng.random_range(-0.7..0.7),
+                        rng.random_range(-flat..flat),
+                    ) * size;
+                    Point3::new(1e5, -2e5, 30.0) + rot * v
+                })
+                .collect();
+            let c = pts.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / 16.0;
+            let m = pts.iter().fold(Matrix3::zeros(), |a, p| {
+                a + (p.coords - c) * (p.coords - c).transpose()
+            });
+            let Some((n, l0, tr)) = smallest_eigen(&m) else {
+                continue;
+            };
+            let (ni, li, tri) = eigen_by_iteration(&m).unwrap();
+            assert!(n.dot(&ni).abs() > 1.0 - 1e-9, "case {case}: {n} vs {ni}");
+            assert!(
+                (l0 - li).abs() <= 1e-9 * tri + 1e-30,
+                "case {case}: {l0} vs {li}"
+            );
+            assert!((tr - tri).abs() <= 1e-9 * tri);
+            closed += 1;
+        }
+        assert!(closed > 1900, "closed form took only {closed} of 2000");
+    }
 
     #[test]
     fn plane_normals_and_box_edge_curvature() {

@@ -114,10 +114,134 @@ fn unpack(w: u64) -> VoxelKey {
 #[inline]
 fn key_of(l: &Vector3<f64>, cell: f64) -> VoxelKey {
     [
-        (l.x / cell).floor() as i64,
-        (l.y / cell).floor() as i64,
-        (l.z / cell).floor() as i64,
+        floor_i64(l.x / cell),
+        floor_i64(l.y / cell),
+        floor_i64(l.z / cell),
     ]
+}
+
+/// `v.floor() as i64` without the libm call that baseline x86-64 makes of `floor` (5 % of a
+/// 40 M-point voxel pass): truncate, then step down where truncation rounded up.
+#[inline]
+fn floor_i64(v: f64) -> i64 {
+    let t = v as i64;
+    if (t as f64) > v {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
+/// Packed keys never use the top bit (three 21-bit axes), so it marks an empty slot.
+const FREE: u64 = u64::MAX;
+
+/// An open-addressing table from packed key to running sums, linear probing, at most half
+/// full. It exists for one reason: the voxel pass is one random memory access per point into
+/// tens of megabytes, and a generic map gives the processor no chance to overlap those misses.
+/// [`Table::add_batch`] first reads every point's home slot (independent loads, in flight
+/// together), then walks the batch in order.
+#[derive(Debug, Clone)]
+struct Table {
+    slots: Vec<(u64, Acc)>,
+    len: usize,
+}
+
+/// Points whose home slots are loaded ahead of their update.
+const BATCH: usize = 32;
+
+impl Default for Table {
+    fn default() -> Self {
+        Table {
+            slots: vec![(FREE, Acc::EMPTY); 1 << 10],
+            len: 0,
+        }
+    }
+}
+
+impl Table {
+    #[inline]
+    fn home(&self, w: u64) -> usize {
+        // A different multiplier from `shard_of`, so the shard and the slot do not correlate.
+        let bits = self.slots.len().trailing_zeros();
+        (w.wrapping_mul(0xff51_afd7_ed55_8ccd) >> (64 - bits)) as usize
+    }
+
+    fn len(&self) -> usize {
+        self.len
+    }
+
+    #[cfg(test)]
+    fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Room for `extra` more keys at most half full.
+    fn reserve(&mut self, extra: usize) {
+        if (self.len + extra) * 2 <= self.slots.len() {
+            return;
+        }
+        let want = ((self.len + extra) * 2).next_power_of_two();
+        let old = std::mem::replace(&mut self.slots, vec![(FREE, Acc::EMPTY); want]);
+        let mask = want - 1;
+        for (w, acc) in old.into_iter().filter(|e| e.0 != FREE) {
+            let mut i = self.home(w);
+            while self.slots[i].0 != FREE {
+                i = (i + 1) & mask;
+            }
+            self.slots[i] = (w, acc);
+        }
+    }
+
+    /// The sums of key `w`, from its probe start `i` (a new key is inserted; room is reserved).
+    #[inline]
+    fn entry_from(&mut self, w: u64, mut i: usize) -> &mut Acc {
+        let mask = self.slots.len() - 1;
+        loop {
+            let k = self.slots[i].0;
+            if k == w {
+                break;
+            }
+            if k == FREE {
+                self.slots[i].0 = w;
+                self.len += 1;
+                break;
+            }
+            i = (i + 1) & mask;
+        }
+        &mut self.slots[i].1
+    }
+
+    fn entry(&mut self, w: u64) -> &mut Acc {
+        self.reserve(1);
+        let i = self.home(w);
+        self.entry_from(w, i)
+    }
+
+    /// Adds `(key, local point)` pairs in order (at most [`BATCH`]).
+    fn add_batch(&mut self, batch: &[(u64, Vector3<f64>)]) {
+        self.reserve(batch.len());
+        let mut homes = [0usize; BATCH];
+        let mut touch = 0u64;
+        for (h, (w, _)) in homes.iter_mut().zip(batch) {
+            *h = self.home(*w);
+            // The load is the point: it starts the miss now. Its value feeds nothing but a
+            // counter, which keeps the compiler from dropping it.
+            touch = touch.wrapping_add(self.slots[*h].0);
+        }
+        std::hint::black_box(touch);
+        for (h, (w, l)) in homes.iter().zip(batch) {
+            let acc = self.entry_from(*w, *h);
+            acc.sum += l;
+            acc.count += 1;
+        }
+    }
+
+    fn iter(&self) -> impl Iterator<Item = (u64, &Acc)> + '_ {
+        self.slots
+            .iter()
+            .filter(|e| e.0 != FREE)
+            .map(|(w, a)| (*w, a))
+    }
 }
 
 /// Which shard a packed key belongs to: high bits of a multiplicative hash (the maps themselves
@@ -140,7 +264,7 @@ const PARALLEL_MIN: usize = 4096;
 pub struct VoxelGrid {
     cell: f64,
     frame: Option<LocalFrame>,
-    near: Vec<HashMap<u64, Acc, KeyBuild>>,
+    near: Vec<Table>,
     far: HashMap<VoxelKey, Acc, KeyBuild>,
     points_in: u64,
     non_finite: u64,
@@ -158,7 +282,7 @@ impl VoxelGrid {
             cell,
             frame: None,
             near: (0..rayon::current_num_threads().clamp(1, 16))
-                .map(|_| HashMap::default())
+                .map(|_| Table::default())
                 .collect(),
             far: HashMap::default(),
             points_in: 0,
@@ -196,6 +320,7 @@ impl VoxelGrid {
         let far = std::sync::Mutex::new((&mut self.far, 0u64));
         self.near.par_iter_mut().enumerate().for_each(|(s, map)| {
             let mut far = if s == 0 { far.lock().ok() } else { None };
+            let mut batch: Vec<(u64, Vector3<f64>)> = Vec::with_capacity(BATCH);
             for p in pts {
                 if !p.coords.iter().all(|c| c.is_finite()) {
                     if let Some(f) = far.as_mut() {
@@ -205,17 +330,25 @@ impl VoxelGrid {
                 }
                 let l = frame.to_local(p).coords;
                 let key = key_of(&l, cell);
-                let acc = match pack(&key) {
-                    Some(w) if shard_of(w, shards) == s => map.entry(w).or_insert(Acc::EMPTY),
-                    Some(_) => continue,
-                    None => match far.as_mut() {
-                        Some(f) => f.0.entry(key).or_insert(Acc::EMPTY),
-                        None => continue,
-                    },
-                };
-                acc.sum += l;
-                acc.count += 1;
+                match pack(&key) {
+                    Some(w) if shard_of(w, shards) == s => {
+                        batch.push((w, l));
+                        if batch.len() == BATCH {
+                            map.add_batch(&batch);
+                            batch.clear();
+                        }
+                    }
+                    Some(_) => {}
+                    None => {
+                        if let Some(f) = far.as_mut() {
+                            let acc = f.0.entry(key).or_insert(Acc::EMPTY);
+                            acc.sum += l;
+                            acc.count += 1;
+                        }
+                    }
+                }
             }
+            map.add_batch(&batch);
         });
         let non_finite = far.into_inner().map_or(0, |f| f.1);
         self.points_in += pts.len() as u64;
@@ -237,7 +370,7 @@ impl VoxelGrid {
         let packed = pack(&key).map(|w| (w, shard_of(w, shards)));
         // `new` makes at least one shard, so the far map only ever takes unpackable keys.
         let acc = match packed.and_then(|(w, s)| Some((w, self.near.get_mut(s)?))) {
-            Some((w, map)) => map.entry(w).or_insert(Acc::EMPTY),
+            Some((w, map)) => map.entry(w),
             None => self.far.entry(key).or_insert(Acc::EMPTY),
         };
         acc.sum += l;
@@ -256,7 +389,7 @@ impl VoxelGrid {
 
     /// Occupied voxels so far.
     pub fn voxels(&self) -> usize {
-        self.near.iter().map(HashMap::len).sum::<usize>() + self.far.len()
+        self.near.iter().map(Table::len).sum::<usize>() + self.far.len()
     }
 
     /// Per-voxel centroids in the local frame, sorted by voxel key (independent of hash order,
@@ -266,7 +399,7 @@ impl VoxelGrid {
         let centroid = |a: &Acc| Point3::from(a.sum / a.count as f64);
         let mut near: Vec<(u64, Point3<f64>)> = Vec::with_capacity(self.voxels());
         for shard in self.near {
-            near.extend(shard.iter().map(|(k, a)| (*k, centroid(a))));
+            near.extend(shard.iter().map(|(k, a)| (k, centroid(a))));
         }
         near.sort_unstable_by_key(|c| c.0);
         let mut all: Vec<(VoxelKey, Point3<f64>)> = Vec::new();
@@ -360,13 +493,52 @@ mod tests {
         let keys: Vec<VoxelKey> = g
             .near
             .iter()
-            .flat_map(|m| m.keys())
-            .map(|w| unpack(*w))
+            .flat_map(|m| m.iter())
+            .map(|(w, _)| unpack(w))
             .collect();
         let far = keys.iter().map(|k| k[0].max(k[1])).max().unwrap();
         // 10 000 m / 3 cm = 333 333.33: the far corner is in voxel 333 333 along each axis.
         assert_eq!(far, 333_333);
         assert_eq!(g.voxels(), 4);
+    }
+
+    #[test]
+    fn the_table_keeps_every_key_through_growth_as_a_map_does() {
+        use rand::{rngs::SmallRng, Rng, SeedableRng};
+        let mut rng = SmallRng::seed_from_u64(3);
+        let mut table = Table::default();
+        let mut map: HashMap<u64, (Vector3<f64>, u32)> = HashMap::new();
+        for round in 0..400 {
+            // Clustered keys (neighbouring voxels) with repeats, in batches of every size.
+            let n = round % (BATCH + 1);
+            let batch: Vec<(u64, Vector3<f64>)> = (0..n)
+                .map(|_| {
+                    let w = rng.random_range(0..5000u64) * 3;
+                    (w, Vector3::new(rng.random(), rng.random(), rng.random()))
+                })
+                .collect();
+            if round % 7 == 0 {
+                for (w, l) in &batch {
+                    let acc = table.entry(*w);
+                    acc.sum += l;
+                    acc.count += 1;
+                }
+            } else {
+                table.add_batch(&batch);
+            }
+            for (w, l) in &batch {
+                let e = map.entry(*w).or_insert((Vector3::zeros(), 0));
+                e.0 += l;
+                e.1 += 1;
+            }
+        }
+        assert!(table.slots.len() > 1 << 10, "the table grew");
+        assert_eq!(table.len(), map.len());
+        for (w, acc) in table.iter() {
+            let (sum, count) = map[&w];
+            assert_eq!(acc.count, count);
+            assert_eq!(acc.sum, sum, "same sums in the same order");
+        }
     }
 
     #[test]
@@ -433,7 +605,7 @@ mod tests {
         let mut one = VoxelGrid::new(0.05);
         one.near.truncate(1);
         let mut many = VoxelGrid::new(0.05);
-        many.near = (0..5).map(|_| HashMap::default()).collect();
+        many.near = (0..5).map(|_| Table::default()).collect();
         for c in pts.chunks(10_000) {
             one.add_chunk(&chunk(c));
             many.add_chunk(&chunk(c));

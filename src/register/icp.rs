@@ -64,12 +64,6 @@ pub struct IcpResult {
     pub converged: bool,
 }
 
-/// One source point's pairing: Jacobian row, residual, robust weight.
-type Term = ([f64; 6], f64, f64);
-
-/// A paired source point: transformed position, target normal, point-to-plane residual.
-type Pair = (Point3<f64>, Vector3<f64>, f64);
-
 /// What counts as an inlier pair when scoring an alignment.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gate {
@@ -174,77 +168,66 @@ fn icp_hinted(
     let mut it = 0;
     hints.resize(src.len(), usize::MAX);
     let mut settled = false;
+    let src_centroid = centroid(src);
     while it < p.max_iterations {
         it += 1;
-        let xs: Vec<(Point3<f64>, Option<Vector3<f64>>)> = src
-            .iter()
-            .enumerate()
-            .map(|(i, s)| (t * s, src_normals.get(i).map(|n| t.rotation * n)))
-            .collect();
         // The linearisation is about the centroid so that design coordinates far from the
         // origin do not make the rotation columns of the system huge.
-        let c = xs.iter().fold(Vector3::zeros(), |a, x| a + x.0.coords) / xs.len().max(1) as f64;
-        // Each point's nearest sample rarely moves far between iterations: the last one
-        // found (even if rejected for its normal) seeds the search.
-        let found: Vec<(Option<Pair>, usize)> = xs
-            .par_iter()
-            .zip(hints.par_iter())
+        let c = (t * src_centroid).coords;
+        let radius = scale + p.search_slack;
+        // One pass per fixed-size chunk, summed in chunk order: parallel, yet the same sums
+        // (to the bit) for any number of threads.
+        let parts: Vec<Partial> = src
+            .par_chunks(ICP_CHUNK)
+            .zip(hints.par_chunks_mut(ICP_CHUNK))
             .enumerate()
-            .map(|(i, ((x, n), &hint))| {
-                let radius = scale + p.search_slack;
-                // After a sub-0.1 mm step the nearest sample changes for a handful of points
-                // at most, and on the same plane, which leaves point-to-plane residuals as
-                // they were: the last match is kept without a search.
-                let kept = settled
-                    .then(|| target.points.get(hint))
-                    .flatten()
-                    .filter(|q| (x - *q).norm_squared() <= radius * radius)
-                    .map(|_| hint);
-                let Some(j) =
-                    kept.or_else(|| tree.nearest_within_hint(x, radius, hint).map(|m| m.0))
-                else {
-                    return (None, hint);
-                };
-                let pair = (|| {
-                    let (q, nq) = (target.points.get(j)?, target.normals.get(j)?);
+            .map(|(ci, (chunk, hs))| {
+                let mut part = Partial::default();
+                for (o, (s, hint)) in chunk.iter().zip(hs.iter_mut()).enumerate() {
+                    let i = ci * ICP_CHUNK + o;
+                    let x = t * s;
+                    // After a sub-0.1 mm step the nearest sample changes for a handful of
+                    // points at most, and on the same plane, which leaves point-to-plane
+                    // residuals as they were: the last match is kept without a search. Each
+                    // point's nearest sample rarely moves far between iterations otherwise:
+                    // the last one found (even if rejected for its normal) seeds the search.
+                    let kept = settled
+                        .then(|| target.points.get(*hint))
+                        .flatten()
+                        .filter(|q| (x - *q).norm_squared() <= radius * radius)
+                        .map(|_| *hint);
+                    let Some(j) =
+                        kept.or_else(|| tree.nearest_within_hint(&x, radius, *hint).map(|m| m.0))
+                    else {
+                        continue;
+                    };
+                    *hint = j;
+                    let (Some(q), Some(nq)) = (target.points.get(j), target.normals.get(j)) else {
+                        continue;
+                    };
+                    let n = src_normals.get(i).map(|n| t.rotation * n);
                     if n.is_some_and(|n| !normals_agree(nq, &n, is_signed(signed, i), cos_min)) {
-                        return None;
+                        continue;
                     }
-                    Some((*x, nq.into_inner(), (x - q).dot(nq)))
-                })();
-                (pair, j)
-            })
-            .collect();
-        let pairs: Vec<Option<Pair>> = found
-            .iter()
-            .zip(hints.iter_mut())
-            .map(|((pair, j), h)| {
-                *h = *j;
-                *pair
-            })
-            .collect();
-        let terms: Vec<Term> = pairs
-            .iter()
-            .flatten()
-            .filter_map(|(x, nq, r)| {
-                let w = tukey(*r, scale);
-                if w <= 0.0 {
-                    return None;
+                    let r = (x - q).dot(nq);
+                    let w = tukey(r, scale);
+                    if w <= 0.0 {
+                        continue;
+                    }
+                    let a = (x.coords - c).cross(nq);
+                    part.add(&[a.x, a.y, a.z, nq.x, nq.y, nq.z], r, w);
                 }
-                let a = (x.coords - c).cross(nq);
-                Some(([a.x, a.y, a.z, nq.x, nq.y, nq.z], *r, w))
+                part
             })
             .collect();
-        if terms.len() < 6 {
+        let mut total = Partial::default();
+        for part in parts {
+            total.merge(part);
+        }
+        if total.res.len() < 6 {
             break;
         }
-        let mut h = Matrix6::<f64>::zeros();
-        let mut g = Vector6::<f64>::zeros();
-        for (j, r, w) in &terms {
-            let jv = Vector6::from_column_slice(j);
-            h += jv * jv.transpose() * *w;
-            g += jv * (*w * *r);
-        }
+        let (mut h, g) = total.system();
         // A whisper of damping keeps a degenerate scene (one plane) from exploding.
         let damp = 1e-9 * h.trace().max(1e-12);
         for i in 0..6 {
@@ -260,8 +243,7 @@ fn icp_hinted(
         t = step * t;
         t.rotation.renormalize();
         // Next scale: shrink, but not below a few sigmas of the current residual noise.
-        let mut res: Vec<f64> = terms.iter().map(|x| x.1).collect();
-        let sigma = 1.4826 * median_abs(&mut res);
+        let sigma = 1.4826 * median_abs(&mut total.res);
         let floor = (p.scale_sigmas * sigma).max(p.scale_floor);
         let at_floor = scale <= floor * 1.000_001;
         if at_floor && w.norm() < p.min_rotation && tau.norm() < p.min_translation {
@@ -278,6 +260,63 @@ fn icp_hinted(
         converged,
     };
     (r, hints)
+}
+
+/// Source points per chunk of an ICP pass (the unit of its deterministic parallel sums).
+const ICP_CHUNK: usize = 4096;
+
+/// One chunk's share of the Gauss-Newton system: the upper triangle of JᵀWJ, JᵀWr and the
+/// residuals of its weighted pairs.
+#[derive(Default)]
+struct Partial {
+    h: [f64; 21],
+    g: [f64; 6],
+    res: Vec<f64>,
+}
+
+impl Partial {
+    #[inline]
+    fn add(&mut self, j: &[f64; 6], r: f64, w: f64) {
+        let mut k = 0;
+        for a in 0..6 {
+            let wa = w * j[a];
+            for jb in &j[a..] {
+                self.h[k] += wa * jb;
+                k += 1;
+            }
+            self.g[a] += wa * r;
+        }
+        self.res.push(r);
+    }
+
+    fn merge(&mut self, other: Partial) {
+        self.h.iter_mut().zip(other.h).for_each(|(a, b)| *a += b);
+        self.g.iter_mut().zip(other.g).for_each(|(a, b)| *a += b);
+        self.res.extend(other.res);
+    }
+
+    fn system(&self) -> (Matrix6<f64>, Vector6<f64>) {
+        let mut h = Matrix6::<f64>::zeros();
+        let mut k = 0;
+        for a in 0..6 {
+            for b in a..6 {
+                h[(a, b)] = self.h[k];
+                h[(b, a)] = self.h[k];
+                k += 1;
+            }
+        }
+        (h, Vector6::from_column_slice(&self.g))
+    }
+}
+
+/// The centroid of `pts` (the origin for none), summed in chunk order like [`Partial`].
+fn centroid(pts: &[Point3<f64>]) -> Point3<f64> {
+    let sums: Vec<Vector3<f64>> = pts
+        .par_chunks(ICP_CHUNK)
+        .map(|c| c.iter().fold(Vector3::zeros(), |a, p| a + p.coords))
+        .collect();
+    let sum = sums.into_iter().fold(Vector3::zeros(), |a, v| a + v);
+    Point3::from(sum / pts.len().max(1) as f64)
 }
 
 /// Steps below these (radians, metres) keep the last matches for the next iteration.
