@@ -27,6 +27,10 @@ use plumb::synth::{sample_scan, thesis_case, Pose, ScanOptions};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+// The same allocator as the plumb binary, so that the stage timings compare like with like.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
 
 fn main() -> Res<()> {

@@ -12,6 +12,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Mutex;
 
+// glibc's allocator serialises the many small per-neighbourhood buffers of the parallel stages
+// on its arena locks (8 % of a 10 M-point check went to its lock and free paths).
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 #[derive(Parser)]
 #[command(
     name = "plumb",

@@ -54,13 +54,25 @@ pub struct CleanStats {
     pub warnings: Vec<String>,
 }
 
+/// Neighbours kept beyond the normals' own, for points beside removed ones.
+const NEIGHBOUR_SPARE: usize = 2;
+
 /// Outlier removal, then normals (and drops any stale normals first). Run after voxelisation.
 pub fn clean(cloud: PointCloud, opts: &CleanOptions) -> (PointCloud, CleanStats) {
     let points_in = cloud.len();
     let mut cloud = cloud;
     cloud.normals.clear();
-    let (mut cloud, sor) = outliers::remove_statistical_outliers(cloud, opts.sor_k, opts.sor_sigma);
-    cloud.normals = normals::estimate_normals(&cloud.positions, opts.normal_k).normals;
+    // One neighbour search serves both stages: the normals' neighbourhoods are read from the
+    // outlier search's lists (a few more than the normals need, so that a removed point or two
+    // nearby still leaves enough).
+    let keep_k = opts.normal_k.max(3) + NEIGHBOUR_SPARE;
+    let (mut cloud, sor, kept) =
+        outliers::remove_outliers_keeping_neighbours(cloud, opts.sor_k, opts.sor_sigma, keep_k);
+    cloud.normals = match kept {
+        Some(kept) => normals::estimate_normals_kept(&cloud.positions, opts.normal_k, &kept),
+        None => normals::estimate_normals(&cloud.positions, opts.normal_k),
+    }
+    .normals;
     let stats = CleanStats {
         points_in,
         removed_outliers: sor.removed,
@@ -99,6 +111,63 @@ mod tests {
         assert_eq!(s.removed_outliers, 1);
         assert_eq!(c.normals.len(), c.len());
         assert!(c.normals.iter().all(|n| n.z.abs() > 0.999));
+    }
+
+    #[test]
+    fn normals_from_the_outlier_search_equal_a_new_search_of_the_cleaned_cloud() {
+        use rand::{rngs::SmallRng, Rng, SeedableRng};
+        let mut rng = SmallRng::seed_from_u64(9);
+        let mut pts = Vec::new();
+        // A box corner (three faces) with noise, and clusters of outliers lying on it, so that
+        // some kept points lose many of their nearest neighbours to removal.
+        for i in 0..60 {
+            for j in 0..60 {
+                let (a, b) = (i as f64 * 0.02, j as f64 * 0.02);
+                let mut e = || rng.random_range(-0.002..0.002);
+                pts.push(Point3::new(a, b, 0.0));
+                pts.push(Point3::new(0.0, a, b));
+                pts.push(Point3::new(a, 0.0, b));
+                let n = pts.len();
+                pts[n - 3].z += e();
+                pts[n - 2].x += e();
+                pts[n - 1].y += e();
+            }
+        }
+        // Isolated points off the faces: removed.
+        for _ in 0..60 {
+            pts.push(Point3::new(
+                rng.random_range(0.2..1.1),
+                rng.random_range(0.2..1.1),
+                rng.random_range(0.1..0.3),
+            ));
+        }
+        let cloud = PointCloud {
+            positions: pts,
+            ..Default::default()
+        };
+        let opts = CleanOptions::default();
+        let (c, s) = clean(cloud.clone(), &opts);
+        assert!(s.removed_outliers >= 50, "removed {}", s.removed_outliers);
+        let (plain, _) =
+            outliers::remove_statistical_outliers(cloud.clone(), opts.sor_k, opts.sor_sigma);
+        assert_eq!(plain.positions, c.positions);
+        let fresh = normals::estimate_normals(&plain.positions, opts.normal_k);
+        assert_eq!(fresh.normals, c.normals, "bit for bit");
+        // The lists themselves, and the longer search for more neighbours than they hold.
+        let (_, _, kept) =
+            outliers::remove_outliers_keeping_neighbours(cloud, opts.sor_k, opts.sor_sigma, 18);
+        let kept = kept.unwrap();
+        let tree = Knn::new(&plain.positions);
+        for k in [16, 40] {
+            for (i, p) in plain.positions.iter().enumerate().step_by(7) {
+                let want: Vec<usize> = tree.nearest_k(p, k).into_iter().map(|x| x.0).collect();
+                assert_eq!(
+                    kept.kept_nearest(&plain.positions, i, k),
+                    want,
+                    "point {i}, k {k}"
+                );
+            }
+        }
     }
 
     #[test]

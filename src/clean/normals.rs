@@ -138,44 +138,83 @@ pub fn estimate_normals(positions: &[Point3<f64>], k: usize) -> Normals {
 }
 
 /// [`estimate_normals`] with a tree already built on `positions` (ICP searches the same one).
+/// See [`normal_of`] for what it does beside an edge.
+pub fn estimate_normals_with(tree: &Knn, positions: &[Point3<f64>], k: usize) -> Normals {
+    if positions.is_empty() {
+        return Normals::default();
+    }
+    let k = k.max(3);
+    let noise = plane_noise(positions, |p, _| {
+        tree.nearest_k(p, k).into_iter().map(|(j, _)| j).collect()
+    });
+    let centroid = cloud_centroid(positions);
+    let (normals, curvature) = tree
+        .map_self_knn(positions, k, |i, nb| {
+            normal_of(positions, i, nb.iter().map(|&(j, _)| j), noise, &centroid)
+        })
+        .into_iter()
+        .unzip();
+    Normals { normals, curvature }
+}
+
+/// [`estimate_normals`] of a cloud left by outlier removal, from the neighbour lists its search
+/// kept (the same neighbourhoods as a new search of the cleaned cloud, without that search).
+pub(crate) fn estimate_normals_kept(
+    positions: &[Point3<f64>],
+    k: usize,
+    kept: &super::outliers::Neighbours,
+) -> Normals {
+    use rayon::prelude::*;
+    if positions.is_empty() {
+        return Normals::default();
+    }
+    let k = k.max(3);
+    let noise = plane_noise(positions, |_, i| kept.kept_nearest(positions, i, k));
+    let centroid = cloud_centroid(positions);
+    let (normals, curvature) = (0..positions.len())
+        .into_par_iter()
+        .map(|i| {
+            let nb = kept.kept_nearest(positions, i, k);
+            normal_of(positions, i, nb.into_iter(), noise, &centroid)
+        })
+        .unzip();
+    Normals { normals, curvature }
+}
+
+fn cloud_centroid(positions: &[Point3<f64>]) -> Vector3<f64> {
+    positions.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / positions.len().max(1) as f64
+}
+
+/// The normal and curvature of point `i` from its neighbourhood `nb` (indices, itself
+/// included).
 ///
 /// A neighbourhood that straddles an edge gives a PCA normal bent towards the other face: on a
 /// column's 5 cm strip, two or three points wide at a 2 cm spacing, by 30° or more, so that the
 /// strip no longer reads as a face at all. Where the plane fit is clearly worse than the scan's
 /// noise, the normal is taken from the plane through the point that most of its neighbours lie
 /// on instead (the point's own face), refitted to those neighbours.
-pub fn estimate_normals_with(tree: &Knn, positions: &[Point3<f64>], k: usize) -> Normals {
-    if positions.is_empty() {
-        return Normals::default();
-    }
-    let k = k.max(3);
-    let centroid =
-        positions.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / positions.len() as f64;
-    let noise = plane_noise(tree, positions, k);
-    let (normals, curvature) = tree
-        .map_self_knn(positions, k, |i, nb| {
-            let pts: Vec<Point3<f64>> = nb
-                .iter()
-                .filter_map(|&(j, _)| positions.get(j).copied())
-                .collect();
-            let Some(fit) = plane_fit(&pts) else {
-                return (Vector3::z(), 1.0 / 3.0);
-            };
-            let fit = match positions.get(i) {
-                // The curvature stays the neighbourhood's: the point still sits at an edge.
-                Some(p) if fit.rms > (EDGE_RMS * noise).max(MIN_RMS) => {
-                    sharp_fit(p, &pts, (INLIER * noise).max(MIN_INLIER)).map_or(fit, |s| PlaneFit {
-                        curvature: fit.curvature,
-                        ..s
-                    })
-                }
-                _ => fit,
-            };
-            orient(fit, positions.get(i), &centroid)
-        })
-        .into_iter()
-        .unzip();
-    Normals { normals, curvature }
+fn normal_of(
+    positions: &[Point3<f64>],
+    i: usize,
+    nb: impl Iterator<Item = usize>,
+    noise: f64,
+    centroid: &Vector3<f64>,
+) -> (Vector3<f64>, f64) {
+    let pts: Vec<Point3<f64>> = nb.filter_map(|j| positions.get(j).copied()).collect();
+    let Some(fit) = plane_fit(&pts) else {
+        return (Vector3::z(), 1.0 / 3.0);
+    };
+    let fit = match positions.get(i) {
+        // The curvature stays the neighbourhood's: the point still sits at an edge.
+        Some(p) if fit.rms > (EDGE_RMS * noise).max(MIN_RMS) => {
+            sharp_fit(p, &pts, (INLIER * noise).max(MIN_INLIER)).map_or(fit, |s| PlaneFit {
+                curvature: fit.curvature,
+                ..s
+            })
+        }
+        _ => fit,
+    };
+    orient(fit, positions.get(i), centroid)
 }
 
 /// A neighbourhood's plane fit counts as straddling an edge beyond this multiple of the noise.
@@ -207,16 +246,19 @@ fn plane_fit(pts: &[Point3<f64>]) -> Option<PlaneFit> {
 
 /// The scan's noise across a face: the median RMS of the plane fits of a spread-out sample of
 /// neighbourhoods (most lie inside a face, so the median is a flat one's).
-fn plane_noise(tree: &Knn, positions: &[Point3<f64>], k: usize) -> f64 {
+fn plane_noise(
+    positions: &[Point3<f64>],
+    nearest: impl Fn(&Point3<f64>, usize) -> Vec<usize>,
+) -> f64 {
     let stride = (positions.len() / 4000).max(1);
     let mut rms: Vec<f64> = positions
         .iter()
+        .enumerate()
         .step_by(stride)
-        .filter_map(|p| {
-            let pts: Vec<Point3<f64>> = tree
-                .nearest_k(p, k)
+        .filter_map(|(i, p)| {
+            let pts: Vec<Point3<f64>> = nearest(p, i)
                 .into_iter()
-                .filter_map(|(j, _)| positions.get(j).copied())
+                .filter_map(|j| positions.get(j).copied())
                 .collect();
             plane_fit(&pts).map(|f| f.rms)
         })

@@ -2,6 +2,8 @@
 
 use super::knn::Knn;
 use crate::cloud::PointCloud;
+use crate::geom::Point3;
+use std::sync::atomic::{AtomicU32, Ordering};
 
 /// What statistical outlier removal did.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -26,31 +28,110 @@ pub fn remove_statistical_outliers(
     k: usize,
     n_sigma: f64,
 ) -> (PointCloud, SorOutcome) {
+    let (out, outcome, _) = remove_outliers_keeping_neighbours(cloud, k, n_sigma, 0);
+    (out, outcome)
+}
+
+/// The neighbour lists one search over the whole cloud found, kept for the stages after
+/// outlier removal (normals), which would otherwise search the cleaned cloud all over again.
+pub(crate) struct Neighbours {
+    /// The tree over the cloud before removal (original indices).
+    pub tree: Knn,
+    /// Entries per point in `ids`.
+    pub per_point: usize,
+    /// Each original point's nearest `per_point` points (itself first), original indices
+    /// (`u32::MAX` past the end of a short list).
+    pub ids: Vec<AtomicU32>,
+    /// Index after removal of each original point (`u32::MAX`: removed).
+    pub new_of: Vec<u32>,
+    /// Original index of each kept point.
+    pub old_of: Vec<u32>,
+}
+
+impl Neighbours {
+    /// The `k` nearest kept points of kept point `i` (indices after removal, itself first),
+    /// exactly as a search of the cleaned cloud would order them by `(distance², index)`:
+    /// removal keeps the order of indices, so they are the first `k` kept entries of a long
+    /// enough list of the whole cloud.
+    pub fn kept_nearest(&self, positions: &[Point3<f64>], i: usize, k: usize) -> Vec<usize> {
+        let Some(&old) = self.old_of.get(i) else {
+            return Vec::new();
+        };
+        let base = old as usize * self.per_point;
+        let mut out: Vec<usize> = self.ids[base..base + self.per_point]
+            .iter()
+            .map(|a| a.load(Ordering::Relaxed))
+            .take_while(|&j| j != u32::MAX)
+            .filter_map(|j| self.new_of.get(j as usize).copied())
+            .filter(|&j| j != u32::MAX)
+            .map(|j| j as usize)
+            .take(k)
+            .collect();
+        let whole = self.tree.len();
+        let mut want = self.per_point * 2;
+        // Too many removed nearby: a longer list from the same tree, until k kept are in it
+        // (or the tree is exhausted).
+        while out.len() < k && want / 2 < whole {
+            let Some(p) = positions.get(i) else { break };
+            out = self
+                .tree
+                .nearest_k(p, want)
+                .into_iter()
+                .filter_map(|(j, _)| self.new_of.get(j).copied())
+                .filter(|&j| j != u32::MAX)
+                .map(|j| j as usize)
+                .take(k)
+                .collect();
+            want *= 2;
+        }
+        out
+    }
+}
+
+/// [`remove_statistical_outliers`], keeping every point's `keep_k` nearest neighbours of the
+/// search for the next stage (none for `keep_k` 0).
+pub(crate) fn remove_outliers_keeping_neighbours(
+    cloud: PointCloud,
+    k: usize,
+    n_sigma: f64,
+    keep_k: usize,
+) -> (PointCloud, SorOutcome, Option<Neighbours>) {
     let n = cloud.len();
     if n <= k.max(1) {
-        return (cloud, SorOutcome::default());
+        return (cloud, SorOutcome::default(), None);
     }
     let tree = Knn::new(&cloud.positions);
-    // k + 1 because the query point is its own nearest neighbour.
-    let mean_d: Vec<f64> = tree.map_self_knn(&cloud.positions, k + 1, |_, nb| mean_skip_first(nb));
+    // k + 1 because the query point is its own nearest neighbour; the first k + 1 of a longer
+    // list are exactly the k + 1 nearest.
+    let per_point = keep_k.max(k + 1).min(super::knn::SMALL_K);
+    let ids: Vec<AtomicU32> = if keep_k > 0 {
+        (0..n * per_point)
+            .map(|_| AtomicU32::new(u32::MAX))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let search_k = if keep_k > 0 { per_point } else { k + 1 };
+    let mean_d: Vec<f64> = tree.map_self_knn(&cloud.positions, search_k, |i, nb| {
+        if let Some(slots) = ids.get(i * per_point..(i + 1) * per_point) {
+            for (slot, &(j, _)) in slots.iter().zip(nb) {
+                slot.store(j as u32, Ordering::Relaxed);
+            }
+        }
+        mean_skip_first(&nb[..nb.len().min(k + 1)])
+    });
     // Sequential sums: the threshold is the same for any thread count.
     let mean = mean_d.iter().sum::<f64>() / n as f64;
     let var = mean_d.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / n as f64;
     let threshold = (mean + n_sigma * var.sqrt()).max(2.0 * mean);
-    let keep: Vec<bool> = mean_d.iter().map(|&d| d <= threshold).collect();
+    let mut keep: Vec<bool> = mean_d.iter().map(|&d| d <= threshold).collect();
     let kept = keep.iter().filter(|&&k| k).count();
+    let mut warning = None;
     if kept * 10 < n {
-        let warning = Some(format!(
+        warning = Some(format!(
             "outlier removal would keep only {kept} of {n} points; kept all (threshold {threshold:.4} m)"
         ));
-        return (
-            cloud,
-            SorOutcome {
-                removed: 0,
-                threshold_m: threshold,
-                warning,
-            },
-        );
+        keep.iter_mut().for_each(|k| *k = true);
     }
     let has_normals = cloud.normals.len() == n;
     let mut out = PointCloud {
@@ -58,21 +139,34 @@ pub fn remove_statistical_outliers(
         positions: Vec::with_capacity(kept),
         normals: Vec::new(),
     };
+    let mut new_of = vec![u32::MAX; n];
+    let mut old_of = Vec::with_capacity(kept);
     for (i, p) in cloud.positions.iter().enumerate() {
         if keep[i] {
+            new_of[i] = out.positions.len() as u32;
+            old_of.push(i as u32);
             out.positions.push(*p);
             if has_normals {
                 out.normals.push(cloud.normals[i]);
             }
         }
     }
+    let removed = n - out.len();
+    let neighbours = (keep_k > 0).then_some(Neighbours {
+        tree,
+        per_point,
+        ids,
+        new_of,
+        old_of,
+    });
     (
         out,
         SorOutcome {
-            removed: n - kept,
+            removed,
             threshold_m: threshold,
-            warning: None,
+            warning,
         },
+        neighbours,
     )
 }
 
@@ -85,7 +179,6 @@ pub(crate) fn mean_skip_first(nb: &[(usize, f64)]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geom::Point3;
     use rand::{rngs::SmallRng, Rng, SeedableRng};
 
     #[test]
