@@ -138,7 +138,12 @@ pub fn estimate_normals(positions: &[Point3<f64>], k: usize) -> Normals {
 }
 
 /// [`estimate_normals`] with a tree already built on `positions` (ICP searches the same one).
-/// See [`normal_of`] for what it does beside an edge.
+///
+/// A neighbourhood that straddles an edge gives a PCA normal bent towards the other face: on a
+/// column's 5 cm strip, two or three points wide at a 2 cm spacing, by 30° or more, so that the
+/// strip no longer reads as a face at all. Where the plane fit is clearly worse than the scan's
+/// noise, the normal is taken from the plane through the point that most of its neighbours lie
+/// on instead (the point's own face), refitted to those neighbours.
 pub fn estimate_normals_with(tree: &Knn, positions: &[Point3<f64>], k: usize) -> Normals {
     if positions.is_empty() {
         return Normals::default();
@@ -186,13 +191,7 @@ fn cloud_centroid(positions: &[Point3<f64>]) -> Vector3<f64> {
 }
 
 /// The normal and curvature of point `i` from its neighbourhood `nb` (indices, itself
-/// included).
-///
-/// A neighbourhood that straddles an edge gives a PCA normal bent towards the other face: on a
-/// column's 5 cm strip, two or three points wide at a 2 cm spacing, by 30° or more, so that the
-/// strip no longer reads as a face at all. Where the plane fit is clearly worse than the scan's
-/// noise, the normal is taken from the plane through the point that most of its neighbours lie
-/// on instead (the point's own face), refitted to those neighbours.
+/// included), refitted to the point's own face beside an edge (see [`estimate_normals_with`]).
 fn normal_of(
     positions: &[Point3<f64>],
     i: usize,
