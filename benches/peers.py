@@ -8,6 +8,7 @@ python peers.py summary RESULTS.tsv             ratios of the timed runs
 Each stage prints one line `RESULT key=value ...` like examples/peer.rs.
 """
 
+import os
 import sys
 import time
 
@@ -92,7 +93,12 @@ def summary(path):
         print(f"{label:<34} {r['wall']:>8.2f} {stage:>8} {r['rss']:>13.0f}  {r['extra']}")
 
     def ratio(a, b, what, key="wall"):
-        # A peer that failed has no stage time: say so instead of dividing by None.
+        # The scaling sizes run only plumb's LAS check and decode: a pair with a run that was
+        # never started (no log) prints nothing; a run that failed has a log but no row.
+        logs = os.path.dirname(os.path.abspath(path))
+        started = lambda lab: os.path.exists(os.path.join(logs, "log." + lab.replace(" ", "_").replace("/", "_") + ".err"))
+        if not (started(a) and started(b)):
+            return
         if a in rows and b in rows and rows[a][key] and rows[b][key]:
             print(f"  {what}: {rows[a][key] / rows[b][key]:.2f}x")
         else:
