@@ -153,6 +153,11 @@ mod tests {
         assert_eq!(plain.positions, c.positions);
         let fresh = normals::estimate_normals(&plain.positions, opts.normal_k);
         assert_eq!(fresh.normals, c.normals, "bit for bit");
+        // An outlier search wider than the lists the normals want (and than the grid's k).
+        let wide = outliers::remove_statistical_outliers(cloud.clone(), 40, 2.0);
+        let (fused, o, _) =
+            outliers::remove_outliers_keeping_neighbours(cloud.clone(), 40, 2.0, 18);
+        assert_eq!((fused.positions, o), (wide.0.positions, wide.1));
         // The lists themselves, and the longer search for more neighbours than they hold.
         let (_, _, kept) =
             outliers::remove_outliers_keeping_neighbours(cloud, opts.sor_k, opts.sor_sigma, 18);

@@ -103,7 +103,8 @@ pub(crate) fn remove_outliers_keeping_neighbours(
     let tree = Knn::new(&cloud.positions);
     // k + 1 because the query point is its own nearest neighbour; the first k + 1 of a longer
     // list are exactly the k + 1 nearest.
-    let per_point = keep_k.max(k + 1).min(super::knn::SMALL_K);
+    // Above the grid's k the tree answers instead: slower, but every list stays exact.
+    let per_point = keep_k.max(k + 1);
     let ids: Vec<AtomicU32> = if keep_k > 0 {
         (0..n * per_point)
             .map(|_| AtomicU32::new(u32::MAX))
