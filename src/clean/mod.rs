@@ -118,8 +118,7 @@ mod tests {
         use rand::{rngs::SmallRng, Rng, SeedableRng};
         let mut rng = SmallRng::seed_from_u64(9);
         let mut pts = Vec::new();
-        // A box corner (three faces) with noise, and clusters of outliers lying on it, so that
-        // some kept points lose many of their nearest neighbours to removal.
+        // A box corner (three faces) with noise, where plane fits straddle edges.
         for i in 0..60 {
             for j in 0..60 {
                 let (a, b) = (i as f64 * 0.02, j as f64 * 0.02);

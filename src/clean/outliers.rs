@@ -58,33 +58,37 @@ impl Neighbours {
             return Vec::new();
         };
         let base = old as usize * self.per_point;
-        let mut out: Vec<usize> = self.ids[base..base + self.per_point]
-            .iter()
-            .map(|a| a.load(Ordering::Relaxed))
-            .take_while(|&j| j != u32::MAX)
-            .filter_map(|j| self.new_of.get(j as usize).copied())
-            .filter(|&j| j != u32::MAX)
-            .map(|j| j as usize)
-            .take(k)
-            .collect();
+        let list = self
+            .ids
+            .get(base..base + self.per_point)
+            .unwrap_or_default();
+        let mut out = self.first_kept(
+            list.iter()
+                .map(|a| a.load(Ordering::Relaxed))
+                .take_while(|&j| j != u32::MAX)
+                .map(|j| j as usize),
+            k,
+        );
         let whole = self.tree.len();
         let mut want = self.per_point * 2;
         // Too many removed nearby: a longer list from the same tree, until k kept are in it
         // (or the tree is exhausted).
         while out.len() < k && want / 2 < whole {
             let Some(p) = positions.get(i) else { break };
-            out = self
-                .tree
-                .nearest_k(p, want)
-                .into_iter()
-                .filter_map(|(j, _)| self.new_of.get(j).copied())
-                .filter(|&j| j != u32::MAX)
-                .map(|j| j as usize)
-                .take(k)
-                .collect();
+            out = self.first_kept(self.tree.nearest_k(p, want).into_iter().map(|x| x.0), k);
             want *= 2;
         }
         out
+    }
+
+    /// The first `k` of `original` (indices before removal) that were kept, as indices after.
+    fn first_kept(&self, original: impl Iterator<Item = usize>, k: usize) -> Vec<usize> {
+        original
+            .filter_map(|j| self.new_of.get(j).copied())
+            .filter(|&j| j != u32::MAX)
+            .map(|j| j as usize)
+            .take(k)
+            .collect()
     }
 }
 
