@@ -9,7 +9,7 @@ use crate::cloud::{PointChunk, PointCloud};
 use crate::design::{zones, Design, Surface};
 use crate::error::{Error, Result};
 use crate::geom::{iso_to_rows, Isometry3};
-use crate::judge::{self, Rules, Verdict};
+use crate::judge::{self, Rules, Scope, Verdict};
 use crate::measure::{self, MeasureOptions, Measurement};
 use crate::mesh::Mesh;
 use crate::progress::Progress;
@@ -36,6 +36,8 @@ pub struct CheckOptions {
     /// control): the pose is only refined, never searched, so a near-symmetric plan cannot
     /// be registered turned round.
     pub scan_in_design_frame: bool,
+    /// The part of the design the verdict is about (`--scope`); the whole design by default.
+    pub scope: Scope,
 }
 
 impl CheckOptions {
@@ -48,6 +50,7 @@ impl CheckOptions {
             rules: Rules::greek_nok(),
             voxel: 0.02,
             scan_in_design_frame: false,
+            scope: Scope::default(),
         }
     }
 }
@@ -67,6 +70,8 @@ pub struct CheckOutcome {
     pub surfaces: Vec<Surface>,
     /// Indices into `registered` of the points assigned to each surface.
     pub assigned: Vec<Vec<u32>>,
+    /// What an IFC design could not build and the check therefore left out (entity, type, why).
+    pub skipped: Vec<String>,
 }
 
 /// The design side, prepared: elements, surfaces with zones.
@@ -86,6 +91,7 @@ pub fn prepare_design(path: &Path, zones_path: Option<&Path>) -> Result<Prepared
         return prepare_ifc_design(path, zones_path);
     }
     let design = read_design(path)?;
+    crate::design::plausible::check_plausible(&design, path, &Default::default())?;
     let mut surfaces = crate::design::surfaces::visible_surfaces(&design, &Default::default());
     if surfaces.is_empty() {
         return Err(Error::unusable(
@@ -117,6 +123,7 @@ fn is_ifc(path: &Path) -> bool {
 /// An IFC design: its spaces are the zones unless a zone model is given.
 fn prepare_ifc_design(path: &Path, zones_path: Option<&Path>) -> Result<PreparedDesign> {
     let model = crate::ifc::read_ifc(path)?;
+    crate::design::plausible::check_plausible(&model.design, path, &Default::default())?;
     let mut surfaces =
         crate::design::surfaces::visible_surfaces(&model.design, &Default::default());
     if surfaces.is_empty() {
@@ -363,6 +370,7 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         (design, voxelise_scan(&opts.scan, opts.voxel, progress))
     };
     let (design, t_design) = design?;
+    check_scope(&opts.scope, &design)?;
     let scan = scan?;
     timings.push(("design", t_design));
     timings.push(("read+voxel", t0.elapsed().as_secs_f64()));
@@ -476,7 +484,17 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
             judge_surface(&design.design, s, found, &opts.rules, &mopts)
         })
         .collect();
-    let summary = Summary::from_surfaces(&surfaces, matching.unmatched_regions.len());
+    let mut surfaces = surfaces;
+    for (r, s) in surfaces.iter_mut().zip(&design.surfaces) {
+        r.in_scope = opts.scope.contains(surface_names(&design.design, s));
+    }
+    let summary = Summary::from_surfaces(
+        &surfaces,
+        matching.unmatched_regions.len(),
+        share_on_design(&assigned, registered.len()),
+        &opts.rules.evidence,
+        (!opts.scope.is_whole()).then(|| opts.scope.patterns.clone()),
+    );
     let report = Report {
         schema: report::SCHEMA,
         design: report::DesignInfo {
@@ -514,7 +532,56 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         registered,
         surfaces: design.surfaces,
         assigned,
+        skipped: design.skipped,
     })
+}
+
+/// The names `--scope` matches a surface by: its element's name, GlobalId and IFC class, its
+/// zone and zone kind.
+fn surface_names<'a>(design: &'a Design, s: &'a Surface) -> Vec<&'a str> {
+    let mut names = Vec::with_capacity(5);
+    if let Some(e) = design.elements.get(s.element) {
+        names.push(e.name.as_str());
+        names.extend(e.ifc_guid.as_deref());
+        names.extend(e.ifc_class.as_deref());
+    }
+    names.extend(s.zone.as_deref());
+    names.extend(s.zone_kind.map(|k| match k {
+        crate::design::ZoneKind::Exterior => "exterior",
+        crate::design::ZoneKind::Interior => "interior",
+    }));
+    names
+}
+
+/// Fails when a `--scope` pattern names nothing in the design (a typo would otherwise judge
+/// an empty scope, which can only be inconclusive, after the whole run).
+fn check_scope(scope: &Scope, design: &PreparedDesign) -> Result<()> {
+    let stray = scope.unmatched(
+        design
+            .surfaces
+            .iter()
+            .map(|s| surface_names(&design.design, s)),
+    );
+    match stray.first() {
+        None => Ok(()),
+        Some(p) => Err(Error::Usage(format!(
+            "--scope '{p}' matches no zone, element, GlobalId or IFC class of the design"
+        ))),
+    }
+}
+
+/// Share of the registered points that some matched surface claimed.
+fn share_on_design(assigned: &[Vec<u32>], points: usize) -> f64 {
+    if points == 0 {
+        return 0.0;
+    }
+    let mut on = vec![false; points];
+    for &i in assigned.iter().flatten() {
+        if let Some(f) = on.get_mut(i as usize) {
+            *f = true;
+        }
+    }
+    on.iter().filter(|&&f| f).count() as f64 / points as f64
 }
 
 /// The scan under one registration: in the design frame, segmented, its elements located and
@@ -690,16 +757,85 @@ fn judge_surface(
     r
 }
 
+/// Prefix of the staging folders inside `--out`; the writing process's id follows it, so that a
+/// later run can tell a folder left by a killed run from one that a live run is filling.
+const STAGING_PREFIX: &str = ".plumb-out.";
+
+/// How old a staging folder without a readable process id must be before it counts as left
+/// behind, seconds: no run spends a day writing its reports.
+const STALE_STAGING_S: u64 = 24 * 3600;
+
+fn staging_dir(out: &Path) -> Result<tempfile::TempDir> {
+    tempfile::Builder::new()
+        .prefix(&format!("{STAGING_PREFIX}{}.", std::process::id()))
+        .tempdir_in(out)
+        .map_err(|e| Error::io(out, e))
+}
+
+/// Makes `--out` ready before any stage runs, so that a typo costs nothing: creates it, proves
+/// it writable (a staging folder is made and removed), and removes the staging folders that
+/// killed runs left behind (plumb's own prefix only, and never a live run's).
+pub fn prepare_out(out: &Path) -> Result<()> {
+    if out.exists() && !out.is_dir() {
+        return Err(Error::Usage(format!(
+            "--out {}: exists and is not a directory",
+            out.display()
+        )));
+    }
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    drop(staging_dir(out)?);
+    let Ok(entries) = std::fs::read_dir(out) else {
+        return Ok(());
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(STAGING_PREFIX)) else {
+            continue;
+        };
+        if entry.file_type().is_ok_and(|t| t.is_dir()) && staging_is_stale(rest, &entry) {
+            // Best effort: a folder that cannot be removed now is tried again next run.
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
+    Ok(())
+}
+
+/// Whether the staging folder whose name continues with `rest` was left by a run that ended.
+fn staging_is_stale(rest: &str, entry: &std::fs::DirEntry) -> bool {
+    let pid = rest.split('.').next().and_then(|p| p.parse::<u32>().ok());
+    let proc_fs = Path::new("/proc/self").exists();
+    match pid {
+        Some(pid) if pid == std::process::id() => false,
+        Some(pid) if proc_fs => !Path::new(&format!("/proc/{pid}")).exists(),
+        _ => entry
+            .metadata()
+            .and_then(|m| m.modified())
+            .ok()
+            .and_then(|t| t.elapsed().ok())
+            .is_some_and(|age| age.as_secs() > STALE_STAGING_S),
+    }
+}
+
+/// Fails, naming the file, when an input cannot be read; runs before any stage so that a
+/// missing file is reported at once (metadata only: a FIFO is not opened here).
+pub fn check_inputs(opts: &CheckOptions) -> Result<()> {
+    let inputs = [Some(&opts.design), Some(&opts.scan), opts.zones.as_ref()];
+    for p in inputs.into_iter().flatten() {
+        let m = std::fs::metadata(p).map_err(|e| Error::io(p, e))?;
+        if m.is_dir() {
+            return Err(Error::input(p, None, "is a directory, not a file"));
+        }
+    }
+    Ok(())
+}
+
 /// Writes every report file into `out` (created if missing): `report.json`, `surfaces.csv`,
 /// `report.html`, `deviations.ply`, `design_foul.ply`, `issues.bcfzip`. They are all written
 /// into a staging folder inside `out` first and moved into place only when every one of them
 /// is complete, so an error leaves no half-written or mismatched set behind.
 pub fn write_outputs(out: &Path, outcome: &CheckOutcome) -> Result<()> {
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-    let stage = tempfile::Builder::new()
-        .prefix(".plumb-out.")
-        .tempdir_in(out)
-        .map_err(|e| Error::io(out, e))?;
+    let stage = staging_dir(out)?;
     let created = std::fs::metadata(&outcome.report.scan.path)
         .and_then(|m| m.modified())
         .ok()

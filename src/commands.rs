@@ -203,7 +203,13 @@ pub fn run_demo(out: &Path, case: u8, progress: &dyn Progress) -> Result<Demo> {
         && t.interior_out_of_limits == s.interior_out_of_limits;
     // The verdict is what must agree; plumb may prove fewer surfaces out of limits than the
     // truth holds and leave the rest undecidable (5 cm strips whose 2 % limit is 1 mm).
-    let judgement = match (t.compliant == s.compliant, same_counts) {
+    let agrees = s.verdict
+        == if t.compliant {
+            crate::judge::CheckVerdict::Compliant
+        } else {
+            crate::judge::CheckVerdict::OutOfLimits
+        };
+    let judgement = match (agrees, same_counts) {
         (true, true) => "plumb agrees".to_string(),
         (true, false) => format!(
             "plumb's verdict agrees (plumb proved {} surfaces out of limits; see undecidable)",

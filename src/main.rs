@@ -1,10 +1,11 @@
 //! The plumb command line: parses arguments, drives progress bars, maps errors to exit codes
-//! (0 checked and compliant, 1 checked and out of limits, 2 bad input or usage).
+//! (0 checked and compliant, 1 checked and out of limits, 2 bad input or usage, 3 checked but
+//! inconclusive).
 
 use clap::{Parser, Subcommand};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use plumb::check::{self, CheckOptions};
-use plumb::judge::Rules;
+use plumb::judge::{CheckVerdict, Rules};
 use plumb::progress::{Progress, Silent};
 use std::collections::HashMap;
 use std::io::IsTerminal;
@@ -55,6 +56,11 @@ enum Cmd {
         /// pose only, never search it.
         #[arg(long)]
         scan_in_design_frame: bool,
+        /// Judge only these surfaces: zone names, `exterior`/`interior`, element names,
+        /// GlobalIds or IFC classes (comma-separated or repeated; `*` wildcards), e.g. the room a
+        /// scan covers. The rest is still measured and listed, outside the verdict.
+        #[arg(long, value_delimiter = ',')]
+        scope: Vec<String>,
         /// Hide the progress bars.
         #[arg(long)]
         no_progress: bool,
@@ -133,7 +139,7 @@ fn main() -> ExitCode {
     match run(cli.cmd) {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
-            eprintln!("plumb: error: {e:#}");
+            eprintln!("plumb: error: {}", one_line(&e));
             ExitCode::from(2)
         }
     }
@@ -149,6 +155,7 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             rules,
             voxel,
             scan_in_design_frame,
+            scope,
             no_progress,
             threads,
         } => {
@@ -158,18 +165,18 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             opts.rules = resolve_rules(&rules)?;
             opts.voxel = voxel;
             opts.scan_in_design_frame = scan_in_design_frame;
+            opts.scope = plumb::judge::Scope { patterns: scope };
+            check::check_inputs(&opts)?;
+            check::prepare_out(&out)?;
             let bars = Bars::new(no_progress);
             let mut outcome = check::check(&opts, bars.as_progress())?;
             let t = std::time::Instant::now();
             check::write_outputs(&out, &outcome)?;
             outcome.timings.push(("write", t.elapsed().as_secs_f64()));
             drop(bars);
+            warn_skipped(&opts.design, &outcome.skipped);
             print_summary(&outcome, &out);
-            Ok(if outcome.report.summary.compliant {
-                0
-            } else {
-                1
-            })
+            Ok(exit_code(outcome.report.summary.verdict))
         }
         Cmd::Surfaces {
             design,
@@ -217,16 +224,58 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
     }
 }
 
+/// The contract's exit status for a finished check.
+fn exit_code(v: CheckVerdict) -> u8 {
+    match v {
+        CheckVerdict::Compliant => 0,
+        CheckVerdict::OutOfLimits => 1,
+        CheckVerdict::Inconclusive => 3,
+    }
+}
+
+/// Most worker threads `--threads` accepts: beyond it a typo, not a machine.
+const MAX_THREADS: usize = 1024;
+
 fn set_threads(threads: Option<usize>) -> anyhow::Result<()> {
     if let Some(n) = threads {
-        if n == 0 {
-            anyhow::bail!("--threads must be at least 1");
+        if !(1..=MAX_THREADS).contains(&n) {
+            anyhow::bail!("--threads must be between 1 and {MAX_THREADS}, got {n}");
         }
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
-            .build_global()?;
+            .build_global()
+            .map_err(|e| anyhow::anyhow!("--threads {n}: cannot start the worker threads ({e})"))?;
     }
     Ok(())
+}
+
+/// An IFC entity the reader could not build is left out of the check: say so where the user
+/// looks, not only in `report.json`.
+fn warn_skipped(design: &std::path::Path, skipped: &[String]) {
+    if let Some(first) = skipped.first() {
+        let more = match skipped.len() {
+            1 => String::new(),
+            n => format!(" and {} more", n - 1),
+        };
+        eprintln!(
+            "plumb: warning: {}: left out of the check, could not be built: {first}{more} (plumb surfaces --design lists them)",
+            design.display()
+        );
+    }
+}
+
+/// The error and its causes on one line, each cause once: `Error::Io` already prints its OS
+/// error, which anyhow's chain would print again.
+fn one_line(e: &anyhow::Error) -> String {
+    let mut line = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !line.contains(&c) {
+            line.push_str(": ");
+            line.push_str(&c);
+        }
+    }
+    line.replace('\n', " ")
 }
 
 fn resolve_rules(name: &str) -> anyhow::Result<Rules> {
@@ -252,14 +301,12 @@ fn print_summary(o: &check::CheckOutcome, out: &std::path::Path) {
         .map(|(n, t)| format!("{n} {t:.2}s"))
         .collect();
     outln!("stages: {}", times.join(", "));
-    outln!(
-        "verdict: {}",
-        if s.compliant {
-            "COMPLIANT"
-        } else {
-            "OUT OF LIMITS"
-        }
-    );
+    let word = match s.verdict {
+        CheckVerdict::Compliant => "COMPLIANT",
+        CheckVerdict::OutOfLimits => "OUT OF LIMITS",
+        CheckVerdict::Inconclusive => "INCONCLUSIVE",
+    };
+    outln!("verdict: {word}: {}", s.reason);
     outln!("report: {}", out.join("report.json").display());
     outln!(
         "open {} in a browser; heat map: deviations.ply, design_foul.ply; BCF: issues.bcfzip",

@@ -22,7 +22,7 @@ fn run(k: u8, pose: &Pose, kind: ScanKind, scan: &ScanOptions, zones: bool) -> E
 
 fn line(name: &str, e: &Evaluation) -> String {
     format!(
-        "{name:<28} rot {:.4}° tr {:.1} mm | recall {}/{} | ext {}/{} int {}/{} | false {} miss {} abst {} | dim err mean {:.1} max {:.1} mm ({}) | compliant {:?}",
+        "{name:<28} rot {:.4}° tr {:.1} mm | recall {}/{} | ext {}/{} int {}/{} | false {} miss {} abst {} | dim err mean {:.1} max {:.1} mm ({}) | compliant {:?} {:?}",
         e.rotation_err_deg,
         e.translation_err_m * 1e3,
         e.matched_visible,
@@ -37,7 +37,8 @@ fn line(name: &str, e: &Evaluation) -> String {
         e.mean_dim_err_m * 1e3,
         e.max_dim_err.0 * 1e3,
         e.max_dim_err.1,
-        e.compliant
+        e.compliant,
+        e.verdict
     )
 }
 
@@ -92,7 +93,12 @@ fn assert_accepted(name: &str, e: &Evaluation, size_unchanged: bool) {
         e.interior_out_of_limits[0], e.interior_out_of_limits[1],
         "{name}: interior out of limits"
     );
-    assert_eq!(e.compliant[0], e.compliant[1], "{name}: verdict");
+    assert!(
+        e.verdict_agrees(),
+        "{name}: verdict {:?}, truth compliant {}",
+        e.verdict,
+        e.compliant[1]
+    );
 }
 
 #[test]

@@ -367,23 +367,13 @@ fn check_finds_a_wall_moved_in_a_scan_simulated_from_the_ifc() {
     };
     let mut shift = plumb::geom::Vector3::zeros();
     shift[axis] = 0.2 * sign;
-    let mut scan = plumb::mesh::Mesh::default();
-    for (i, e) in m.design.elements.iter().enumerate() {
-        let base = scan.positions.len() as u32;
-        let d = if i == moved {
+    let scan = common::design_as_scan_mesh(&m.design, |i| {
+        if i == moved {
             shift
         } else {
             plumb::geom::Vector3::zeros()
-        };
-        scan.positions
-            .extend(e.mesh.positions.iter().map(|q| q + d));
-        scan.faces
-            .extend(e.mesh.faces.iter().map(|f| plumb::mesh::Face {
-                vertices: f.vertices.iter().map(|v| v + base).collect(),
-                group: 0,
-            }));
-    }
-    scan.groups = vec!["scan".into()];
+        }
+    });
     let dir = tempfile::tempdir().unwrap();
     let scan_path = dir.path().join("scan.ply");
     plumb::write::ply::write_ply_mesh(&scan_path, &scan, None).unwrap();

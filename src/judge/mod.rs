@@ -5,10 +5,12 @@
 //! expanded measurement uncertainty. In between the honest answer is "undecidable": a 5 cm
 //! column protrusion has a 2 % limit of 1 mm, which no laser scan resolves.
 
+pub mod evidence;
 pub mod flatness;
 pub mod rules;
 pub mod sides;
 
+pub use evidence::{CheckVerdict, EvidenceRules, Scope};
 pub use rules::{Limit, Rules, SideKind};
 use serde::Serialize;
 

@@ -18,6 +18,7 @@
 //!   LOA40 5-1 mm, LOA50 1-0 mm. `usibd-loa` is LOA30, the level usually specified for
 //!   as-built documentation; `usibd-loa20`..`usibd-loa50` select another band's upper bound.
 
+use super::evidence::EvidenceRules;
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -266,6 +267,9 @@ pub struct Rules {
     /// Flatness limits, when the pack has them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub flatness: Option<FlatnessRules>,
+    /// What a verdict needs besides the surfaces' judgements (defaults when a file omits it).
+    #[serde(default)]
+    pub evidence: EvidenceRules,
 }
 
 /// DIN 18202:2019 Table 1 column heads: nominal size up to (m); `inf` is "über 30".
@@ -380,6 +384,7 @@ fn din18202() -> Rules {
             ceiling: Some("5_unfinished_walls_soffits".into()),
             rows,
         }),
+        evidence: EvidenceRules::default(),
     }
 }
 
@@ -403,6 +408,7 @@ fn usibd(level: u8) -> Option<Rules> {
         }),
         rules: Vec::new(),
         flatness: None,
+        evidence: EvidenceRules::default(),
     })
 }
 
@@ -419,6 +425,7 @@ impl Rules {
             limits: KindLimits::uniform(Limit::abs_rel(0.10, 2.0)),
             rules: Vec::new(),
             flatness: None,
+            evidence: EvidenceRules::default(),
         }
     }
 
@@ -498,6 +505,7 @@ impl Rules {
             return Err("rules need a name".into());
         }
         self.limits.validate("limits")?;
+        self.evidence.validate()?;
         if self.limits.get(SideKind::Plan).is_none() {
             return Err("limits.plan is required (the fallback of every side kind)".into());
         }
@@ -602,7 +610,7 @@ impl Rules {
 }
 
 /// Case-insensitive glob with `*` only.
-fn glob_match(pattern: &str, text: &str) -> bool {
+pub(crate) fn glob_match(pattern: &str, text: &str) -> bool {
     let p: Vec<char> = pattern.to_lowercase().chars().collect();
     let t: Vec<char> = text.to_lowercase().chars().collect();
     let (mut pi, mut ti, mut star, mut mark) = (0usize, 0usize, None, 0usize);

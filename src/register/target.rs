@@ -45,6 +45,29 @@ pub fn inside_rings(rings: &[Vec<Point2<f64>>], q: &Point2<f64>) -> bool {
     inside
 }
 
+/// Most target samples, whatever the design's area: 4 M samples (about 200 MB with the k-d
+/// tree) is a 1 600 m² skin at 2 cm; a larger design is sampled coarser, which costs the ICP
+/// nothing it needs (its correspondences are point-to-plane) and keeps memory bounded by design.
+pub const MAX_TARGET_SAMPLES: f64 = 4.0e6;
+
+/// The spacing, widened when the surfaces' extent boxes would hold more than
+/// [`MAX_TARGET_SAMPLES`] cells at it (the boxes bound the samples from above).
+fn budget_spacing(surfaces: &[Surface], s: f64) -> f64 {
+    let box_area: f64 = surfaces
+        .iter()
+        .map(|f| {
+            let [[u0, u1], [v0, v1]] = f.extent;
+            ((u1 - u0 + s) * (v1 - v0 + s)).max(0.0)
+        })
+        .filter(|a| a.is_finite())
+        .sum();
+    if box_area / (s * s) > MAX_TARGET_SAMPLES {
+        (box_area / MAX_TARGET_SAMPLES).sqrt()
+    } else {
+        s
+    }
+}
+
 /// Samples every surface on a `spacing` grid in its (u, v) frame (cell centres inside the outer
 /// ring and outside the holes). A surface too small for any cell centre gets its centroid, so
 /// that no surface vanishes from the target.
@@ -54,6 +77,7 @@ pub fn sample_surfaces(surfaces: &[Surface], spacing: f64) -> Target {
     } else {
         0.02
     };
+    let s = budget_spacing(surfaces, s);
     let mut t = Target::default();
     for (si, surf) in surfaces.iter().enumerate() {
         let [[u0, u1], [v0, v1]] = surf.extent;
@@ -163,6 +187,24 @@ pub(crate) mod tests {
             .iter()
             .all(|p| !(p.x > 0.5 && p.x < 1.5 && p.z > 0.25 && p.z < 0.75)));
         assert!(t.normals.iter().all(|n| (n.y + 1.0).abs() < 1e-12));
+    }
+
+    #[test]
+    fn a_huge_design_is_sampled_within_the_budget() {
+        // 3 km x 2 km of terrain at 2 cm would be 1.5e10 samples.
+        let s = rect(
+            "t:0",
+            Point3::new(0.0, 0.0, 0.0),
+            Vector3::new(3000.0, 0.0, 0.0),
+            Vector3::new(0.0, 2000.0, 0.0),
+            Vector3::z(),
+        );
+        let t = sample_surfaces(&[s], 0.02);
+        assert!(
+            t.len() as f64 <= MAX_TARGET_SAMPLES && t.len() as f64 > 0.9 * MAX_TARGET_SAMPLES,
+            "{}",
+            t.len()
+        );
     }
 
     #[test]

@@ -10,6 +10,7 @@ use super::{Report, Status, SurfaceReport};
 use crate::design::{Surface, ZoneKind};
 use crate::error::Result;
 use crate::geom::Vector3;
+use crate::judge::CheckVerdict;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -50,7 +51,7 @@ section{background:#fff;border-radius:8px;padding:12px 14px;margin:0 0 12px;box-
 h1{font-size:1.3em;margin:.2em 0}h2{font-size:1.1em;margin:.2em 0 .5em}
 .verdict{color:#fff;border-radius:8px;padding:14px 16px;margin:0 0 12px}
 .verdict b{font-size:1.6em;display:block}
-.pass{background:var(--ok)}.fail{background:var(--bad)}
+.pass{background:var(--ok)}.fail{background:var(--bad)}.unsure{background:#8a6d00}
 .kv{display:grid;grid-template-columns:repeat(auto-fit,minmax(150px,1fr));gap:6px 14px}
 .kv div span{display:block;color:#666;font-size:.85em}
 .scroll{overflow-x:auto}
@@ -138,14 +139,15 @@ fn file_name(p: &str) -> String {
 
 fn verdict(h: &mut String, r: &Report) {
     let s = &r.summary;
-    let (class, word) = if s.compliant {
-        ("pass", "COMPLIANT")
-    } else {
-        ("fail", "OUT OF LIMITS")
+    let (class, word) = match s.verdict {
+        CheckVerdict::Compliant => ("pass", "COMPLIANT"),
+        CheckVerdict::OutOfLimits => ("fail", "OUT OF LIMITS"),
+        CheckVerdict::Inconclusive => ("unsure", "INCONCLUSIVE"),
     };
     let _ = writeln!(
         h,
-        "<div class=\"verdict {class}\"><b>{word}</b>{} of {} surfaces out of limits ({} exterior, {} interior); {} undecidable, {} not found, {} insufficient coverage.</div>",
+        "<div class=\"verdict {class}\"><b>{word}</b>{}. {} of {} surfaces out of limits ({} exterior, {} interior); {} undecidable, {} not found, {} insufficient coverage.</div>",
+        esc(&s.reason),
         s.out_of_limits,
         s.surfaces,
         s.exterior_out_of_limits,

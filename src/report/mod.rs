@@ -9,6 +9,7 @@ pub mod json;
 pub mod zip;
 
 use crate::design::{Design, Surface, ZoneKind};
+use crate::judge::evidence::{CheckVerdict, Evidence, EvidenceRules};
 use serde::Serialize;
 
 /// The contract's schema tag.
@@ -162,10 +163,18 @@ pub struct SurfaceReport {
     /// Extension: DIN 18202 straightedge flatness on the assigned points.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub flatness: Option<crate::judge::flatness::FlatnessReport>,
+    /// Extension: false when `--scope` leaves the surface out of the verdict and the summary
+    /// (it is still measured and listed); absent when it is in scope.
+    #[serde(skip_serializing_if = "is_true")]
+    pub in_scope: bool,
 }
 
-/// Counts and the verdict.
-#[derive(Debug, Clone, Default, Serialize)]
+fn is_true(b: &bool) -> bool {
+    *b
+}
+
+/// Counts and the verdict, over the surfaces in scope (all of them without `--scope`).
+#[derive(Debug, Clone, Serialize)]
 pub struct Summary {
     /// Design surfaces.
     pub surfaces: usize,
@@ -177,8 +186,12 @@ pub struct Summary {
     pub exterior_out_of_limits: usize,
     /// Of those, on interior zones.
     pub interior_out_of_limits: usize,
-    /// True when no surface is out of limits.
+    /// `compliant`, `out_of_limits` or `inconclusive` (exit 0, 1, 3).
+    pub verdict: CheckVerdict,
+    /// True only when the verdict is `compliant`.
     pub compliant: bool,
+    /// Why the verdict is what it is, in one line.
+    pub reason: String,
     /// Surfaces that could not be decided.
     pub undecidable: usize,
     /// Surfaces not found in the scan.
@@ -187,30 +200,89 @@ pub struct Summary {
     pub insufficient_coverage: usize,
     /// Scan regions that matched no design surface (clutter).
     pub unmatched_regions: usize,
+    /// Extension: the figures the verdict was decided on.
+    pub evidence: EvidenceInfo,
+}
+
+/// The figures behind `summary.verdict`.
+#[derive(Debug, Clone, Serialize)]
+pub struct EvidenceInfo {
+    /// Share of the registered scan's points on matched design surfaces, 0..1.
+    pub scan_on_design: f64,
+    /// Design surface area in scope, m².
+    pub area_m2: f64,
+    /// Of it, found in the scan (matched to a scan region), m².
+    pub found_area_m2: f64,
+    /// Of it, proven within limits, m².
+    pub proven_ok_area_m2: f64,
+    /// `proven_ok_area_m2 / area_m2`.
+    pub proven_ok_share: f64,
+    /// The rules' thresholds that applied.
+    pub rules: EvidenceRules,
+    /// The `--scope` names (zones, elements, GlobalIds or IFC classes); absent for the whole design.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scope: Option<Vec<String>>,
 }
 
 impl Summary {
-    /// Counts the surfaces' statuses.
-    pub fn from_surfaces(surfaces: &[SurfaceReport], unmatched_regions: usize) -> Summary {
-        let count = |st: Status| surfaces.iter().filter(|s| s.status == st).count();
+    /// Counts the statuses of the surfaces in scope and decides the verdict from them, the
+    /// share of the scan on the design and the evidence rules.
+    pub fn from_surfaces(
+        surfaces: &[SurfaceReport],
+        unmatched_regions: usize,
+        scan_on_design: f64,
+        rules: &EvidenceRules,
+        scope: Option<Vec<String>>,
+    ) -> Summary {
+        let judged: Vec<&SurfaceReport> = surfaces.iter().filter(|s| s.in_scope).collect();
+        let count = |st: Status| judged.iter().filter(|s| s.status == st).count();
         let out = |k: ZoneKind| {
-            surfaces
+            judged
                 .iter()
                 .filter(|s| s.status == Status::OutOfLimits && s.design.zone_kind == Some(k))
                 .count()
         };
+        // Folded from +0 (an empty f64 sum is -0, which would print as "-0 %").
+        let area = |keep: &dyn Fn(&SurfaceReport) -> bool| {
+            judged
+                .iter()
+                .filter(|s| keep(s))
+                .fold(0.0, |a, s| a + s.design.area_m2)
+        };
+        let area_m2 = area(&|_| true);
+        let found_m2 = area(&|s| s.scan_region.is_some());
+        let proven_ok_m2 = area(&|s| s.status == Status::Ok);
         let out_of_limits = count(Status::OutOfLimits);
+        let evidence = Evidence {
+            scan_on_design,
+            area_m2,
+            found_m2,
+            proven_ok_m2,
+            out_of_limits,
+        };
+        let (verdict, reason) = crate::judge::evidence::decide(&evidence, rules);
         Summary {
-            surfaces: surfaces.len(),
-            matched: surfaces.iter().filter(|s| s.scan_region.is_some()).count(),
+            surfaces: judged.len(),
+            matched: judged.iter().filter(|s| s.scan_region.is_some()).count(),
             out_of_limits,
             exterior_out_of_limits: out(ZoneKind::Exterior),
             interior_out_of_limits: out(ZoneKind::Interior),
-            compliant: out_of_limits == 0,
+            verdict,
+            compliant: verdict == CheckVerdict::Compliant,
+            reason,
             undecidable: count(Status::Undecidable),
             not_found: count(Status::NotFound),
             insufficient_coverage: count(Status::InsufficientCoverage),
             unmatched_regions,
+            evidence: EvidenceInfo {
+                scan_on_design: r6(scan_on_design),
+                area_m2: r6(area_m2),
+                found_area_m2: r6(found_m2),
+                proven_ok_area_m2: r6(proven_ok_m2),
+                proven_ok_share: r6(evidence.proven_ok_share()),
+                rules: *rules,
+                scope,
+            },
         }
     }
 }
@@ -352,6 +424,7 @@ pub fn design_surface_report(design: &Design, s: &Surface) -> SurfaceReport {
         side_kinds: None,
         limits_m: None,
         flatness: None,
+        in_scope: true,
     }
 }
 
@@ -484,7 +557,13 @@ pub(crate) mod tests {
                 fitness: 0.97,
                 iterations: 12,
             },
-            summary: Summary::from_surfaces(&reports, 0),
+            summary: Summary::from_surfaces(
+                &reports,
+                0,
+                1.0,
+                &crate::judge::EvidenceRules::default(),
+                None,
+            ),
             surfaces: reports,
             rules: RulesInfo::of(&crate::judge::Rules::greek_nok()),
             processing: ProcessingInfo::default(),

@@ -40,6 +40,8 @@ pub struct Evaluation {
     pub sides_compared: usize,
     /// Report's and truth's `compliant`.
     pub compliant: [bool; 2],
+    /// The report's verdict.
+    pub verdict: crate::judge::CheckVerdict,
 }
 
 impl Evaluation {
@@ -50,6 +52,18 @@ impl Evaluation {
         } else {
             self.matched_visible as f64 / self.visible as f64
         }
+    }
+
+    /// The report's verdict is the truth's: compliant when the truth is, proven out of limits
+    /// when it is not (inconclusive agrees with neither).
+    pub fn verdict_agrees(&self) -> bool {
+        use crate::judge::CheckVerdict::*;
+        self.verdict
+            == if self.compliant[1] {
+                Compliant
+            } else {
+                OutOfLimits
+            }
     }
 }
 
@@ -147,6 +161,7 @@ pub fn evaluate(report: &Report, truth: &Truth) -> Evaluation {
         max_dim_err: (0.0, String::new()),
         sides_compared: 0,
         compliant: [report.summary.compliant, truth.summary.compliant],
+        verdict: report.summary.verdict,
     };
     let mut err_sum = 0.0;
     for (t, p) in truth.surfaces.iter().zip(&pair) {

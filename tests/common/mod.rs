@@ -40,3 +40,25 @@ pub fn surfaces_json(args: &[&std::ffi::OsStr]) -> serde_json::Value {
     );
     serde_json::from_slice(&out.stdout).expect("JSON")
 }
+
+/// A scan mesh of the design itself: every element's faces, element `i` moved by `shift(i)`.
+#[allow(dead_code)] // not every test binary that includes `common` builds scan meshes
+pub fn design_as_scan_mesh(
+    design: &plumb::design::Design,
+    shift: impl Fn(usize) -> plumb::geom::Vector3<f64>,
+) -> plumb::mesh::Mesh {
+    let mut scan = plumb::mesh::Mesh::default();
+    for (i, e) in design.elements.iter().enumerate() {
+        let base = scan.positions.len() as u32;
+        let d = shift(i);
+        scan.positions
+            .extend(e.mesh.positions.iter().map(|q| q + d));
+        scan.faces
+            .extend(e.mesh.faces.iter().map(|f| plumb::mesh::Face {
+                vertices: f.vertices.iter().map(|v| v + base).collect(),
+                group: 0,
+            }));
+    }
+    scan.groups = vec!["scan".into()];
+    scan
+}
