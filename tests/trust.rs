@@ -168,7 +168,7 @@ fn ifc_entities_left_out_are_named_on_stderr() {
     let scan_path = dir.path().join("scan.ply");
     plumb::write::ply::write_ply_mesh(&scan_path, &scan, None).unwrap();
     let mut a = args(&ifc, &scan_path, dir.path());
-    a.extend(["--voxel", "0.05"].map(std::ffi::OsStr::new));
+    a.extend(["--voxel", "0.1"].map(std::ffi::OsStr::new));
     let (code, err) = run(&a);
     assert!(code != 2, "{err}");
     assert!(

@@ -3,7 +3,8 @@
 use std::path::PathBuf;
 
 /// A real sample file from `shared/data` (beside the repository, as CI lays it out, or
-/// `$PLUMB_SHARED_DATA`), or None — the test prints "skipped" — when it is missing.
+/// `$PLUMB_SHARED_DATA`). A test that needs it fails when it is missing: a test that passes
+/// without its data proves nothing. (Always `Some`; the Option keeps the callers' shape.)
 #[allow(dead_code)] // not every test binary that includes `common` reads shared data
 pub fn shared_data(rel: &str) -> Option<PathBuf> {
     let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
@@ -17,10 +18,12 @@ pub fn shared_data(rel: &str) -> Option<PathBuf> {
         .flatten()
         .map(|r| r.join(rel))
         .find(|p| p.exists());
-    if found.is_none() {
-        println!("skipped: shared/data/{rel} missing");
+    match found {
+        Some(p) => Some(p),
+        None => panic!(
+            "shared/data/{rel} is missing: put the shared data beside the repository or set PLUMB_SHARED_DATA"
+        ),
     }
-    found
 }
 
 /// `plumb surfaces --json ARGS…` through the real binary, parsed; panics with its stderr on failure.
