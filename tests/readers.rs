@@ -587,7 +587,7 @@ fn malformed_ply() {
     let p = write_file(dir.path(), "range.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n");
     let e = err_text(&p, ply::read_ply_mesh(&p));
     assert!(
-        e.contains("face 0, line 13: vertex index 3 out of range (3 vertices)"),
+        e.contains("range.ply: line 13: face 0: vertex index 3 out of range (3 vertices)"),
         "{e}"
     );
 

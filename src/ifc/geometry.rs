@@ -11,12 +11,26 @@ use super::step::{Entity, StepFile, Value};
 use crate::geom::{Point2, Point3, Vector3};
 use geo::TriangulateEarcut;
 use nalgebra::{Matrix4, Vector4};
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::collections::HashMap;
 use std::f64::consts::{PI, TAU};
 
 /// Maximum distance between a tessellated curve and the true curve, metres.
 pub const CHORD_TOL_M: f64 = 0.0005;
+
+/// Deepest chain of nested items (mapped items, boolean operands) or curves (composite
+/// segments, trimmed bases) followed. Real files nest two or three; a reference cycle would
+/// otherwise recurse until the stack overflows.
+pub const MAX_NESTING: usize = 32;
+
+/// Longest `IfcLocalPlacement.PlacementRelTo` chain followed (site, building, storey, element
+/// and a few more in real files); beyond it the chain is taken for a cycle.
+pub const MAX_PLACEMENT_CHAIN: usize = 64;
+
+/// Most items and curves visited for one representation item: operands shared between
+/// several booleans are walked once per use, so a short chain of them can stand for an
+/// exponential number of visits.
+pub const MAX_VISITS: usize = 1 << 20;
 
 /// A geometry failure: what could not be built, naming the entity.
 pub type G<T> = std::result::Result<T, String>;
@@ -36,6 +50,8 @@ pub struct Geo<'a> {
     /// Radians per file plane-angle unit.
     pub angle_scale: f64,
     placements: RefCell<HashMap<u32, Xf>>,
+    /// Items and curves visited for the representation item being built.
+    visits: Cell<usize>,
 }
 
 /// Applies an affine transform to a point.
@@ -77,12 +93,32 @@ impl<'a> Geo<'a> {
             length_scale,
             angle_scale,
             placements: RefCell::new(HashMap::new()),
+            visits: Cell::new(0),
         }
     }
 
     /// The chord tolerance in file units.
     fn tol(&self) -> f64 {
         CHORD_TOL_M / self.length_scale
+    }
+
+    /// Counts a visit of `e` at nesting `depth`; fails past [`MAX_NESTING`] or [`MAX_VISITS`].
+    fn visit(&self, e: &Entity, depth: usize, what: &str) -> G<()> {
+        if depth > MAX_NESTING {
+            return Err(format!(
+                "#{}: {what} nesting too deep (more than {MAX_NESTING} levels; a reference cycle?)",
+                e.id
+            ));
+        }
+        let n = self.visits.get() + 1;
+        self.visits.set(n);
+        if n > MAX_VISITS {
+            return Err(format!(
+                "#{}: too many nested items and curves (more than {MAX_VISITS}; shared operands?)",
+                e.id
+            ));
+        }
+        Ok(())
     }
 
     /// The entity a reference value points at.
@@ -203,8 +239,11 @@ impl<'a> Geo<'a> {
         if let Some(x) = self.placements.borrow().get(&e.id) {
             return Ok(*x);
         }
-        if depth > 64 {
-            return Err(format!("#{}: placement chain too deep (a cycle?)", e.id));
+        if depth > MAX_PLACEMENT_CHAIN {
+            return Err(format!(
+                "#{}: placement chain too deep (more than {MAX_PLACEMENT_CHAIN} levels; a cycle?)",
+                e.id
+            ));
         }
         let x = match e.class.as_str() {
             "IFCLOCALPLACEMENT" => {
@@ -265,7 +304,12 @@ impl<'a> Geo<'a> {
 
     /// Points along a curve in its own coordinates (2D curves have z = 0); arcs tessellated.
     pub fn curve(&self, v: &Value) -> G<Vec<Point3<f64>>> {
+        self.curve_at(v, 0)
+    }
+
+    fn curve_at(&self, v: &Value, depth: usize) -> G<Vec<Point3<f64>>> {
         let e = self.ent(v)?;
+        self.visit(e, depth, "curve")?;
         let mut pts = match e.class.as_str() {
             "IFCPOLYLINE" => self
                 .list(e, 0)?
@@ -285,7 +329,7 @@ impl<'a> Geo<'a> {
                             seg.id, seg.class
                         ));
                     }
-                    let mut p = self.curve(seg.arg(2))?;
+                    let mut p = self.curve_at(seg.arg(2), depth + 1)?;
                     if seg.arg(1).as_enum() == Some("F") {
                         p.reverse();
                     }
@@ -293,7 +337,7 @@ impl<'a> Geo<'a> {
                 }
                 out
             }
-            "IFCTRIMMEDCURVE" => self.trimmed_curve(e)?,
+            "IFCTRIMMEDCURVE" => self.trimmed_curve(e, depth)?,
             "IFCCIRCLE" | "IFCELLIPSE" => {
                 let (x, r1, r2) = self.conic(e)?;
                 let n = arc_segments(TAU, r1.max(r2), self.tol());
@@ -355,7 +399,7 @@ impl<'a> Geo<'a> {
         Ok((x, r1, r2))
     }
 
-    fn trimmed_curve(&self, e: &Entity) -> G<Vec<Point3<f64>>> {
+    fn trimmed_curve(&self, e: &Entity, depth: usize) -> G<Vec<Point3<f64>>> {
         let basis = self.ent(e.arg(0))?;
         let sense = e.arg(3).as_enum() != Some("F");
         let prefer_cartesian = e.arg(4).as_enum() == Some("CARTESIAN");
@@ -416,7 +460,7 @@ impl<'a> Geo<'a> {
                 if t1.1.is_some() && t2.1.is_some() =>
             {
                 // Trimmed polylines: kept whole between the trim points' nearest vertices.
-                self.curve(e.arg(0))
+                self.curve_at(e.arg(0), depth + 1)
             }
             c => Err(format!("#{}: trimmed curve on unsupported {c}", e.id)),
         }
@@ -517,14 +561,13 @@ impl<'a> Geo<'a> {
 
     /// The faces of one representation item, in the item's coordinates (file units).
     pub fn item(&self, v: &Value) -> G<Faces> {
+        self.visits.set(0);
         self.item_depth(v, 0)
     }
 
     fn item_depth(&self, v: &Value, depth: usize) -> G<Faces> {
         let e = self.ent(v)?;
-        if depth > 32 {
-            return Err(format!("#{}: representation nesting too deep", e.id));
-        }
+        self.visit(e, depth, "representation")?;
         match e.class.as_str() {
             "IFCEXTRUDEDAREASOLID" | "IFCEXTRUDEDAREASOLIDTAPERED" => {
                 let rings = self.profile(e.arg(0))?;
@@ -573,7 +616,7 @@ impl<'a> Geo<'a> {
                 let mut a = self.item_depth(e.arg(1), depth + 1)?;
                 match op {
                     "DIFFERENCE" => {
-                        let cutters = self.cutters(e.arg(2), &a)?;
+                        let cutters = self.cutters(e.arg(2), &a, depth + 1)?;
                         for c in cutters {
                             a = csg::subtract(&a, &c);
                         }
@@ -592,7 +635,7 @@ impl<'a> Geo<'a> {
 
     /// The second operand of a difference as convex polytopes (half-spaces bounded to the
     /// first operand's box, plus a margin).
-    fn cutters(&self, v: &Value, a: &Faces) -> G<Vec<csg::Convex>> {
+    fn cutters(&self, v: &Value, a: &Faces, depth: usize) -> G<Vec<csg::Convex>> {
         let e = self.ent(v)?;
         let bb = crate::geom::Aabb::from_points(a.iter().flatten());
         if bb.is_empty() {
@@ -656,7 +699,7 @@ impl<'a> Geo<'a> {
                 Ok(out)
             }
             _ => {
-                let faces = self.item(v)?;
+                let faces = self.item_depth(v, depth)?;
                 csg::Convex::from_faces(&faces)
                     .map(|c| vec![c])
                     .ok_or_else(|| format!("#{}={}: boolean operand is not convex", e.id, e.class))

@@ -6,8 +6,20 @@
 //! exporters write them.
 
 use crate::error::{Error, Result};
+use crate::read::{Input, Stream};
 use std::collections::HashMap;
+use std::io::BufRead;
 use std::path::Path;
+
+/// Deepest list nesting accepted. Real IFC nests a few levels (a point list of coordinate
+/// triples, an indexed curve's segments); the parser recurses per level, so an unbounded
+/// depth would let one line of `(` overflow the stack.
+pub const MAX_DEPTH: usize = 64;
+
+/// Longest statement (entity instance, header entity, section keyword) accepted, bytes. Big
+/// triangulated face sets run to a few MiB; the bound only stops a file with no `;` from
+/// being read into one buffer.
+pub const MAX_STATEMENT: usize = 64 << 20;
 
 /// One parameter value of an entity instance.
 #[derive(Debug, Clone, PartialEq)]
@@ -138,31 +150,154 @@ impl StepFile {
 
 /// Reads and parses a STEP file.
 pub fn read_step(path: &Path) -> Result<StepFile> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    parse_step(&bytes, path)
+    read_step_from(path, Input::open(path)?.stream())
+}
+
+/// Parses STEP text from a stream, one statement at a time; `path` names it in errors.
+pub fn read_step_from(path: &Path, reader: Stream) -> Result<StepFile> {
+    Parser::new(reader, path).file()
 }
 
 /// Parses STEP text; `path` only names the file in errors.
 pub fn parse_step(bytes: &[u8], path: &Path) -> Result<StepFile> {
-    let mut p = Parser {
-        b: bytes,
-        i: 0,
-        line: 1,
-        path,
-        ent: None,
-    };
-    p.file()
+    Parser::new(bytes, path).file()
 }
 
-struct Parser<'a> {
-    b: &'a [u8],
+/// Where the statement splitter is: it must know strings and comments, since a `;` inside
+/// either does not end a statement.
+#[derive(Debug, Clone, Copy)]
+enum Lex {
+    Normal,
+    /// After a `/` outside a string: a comment starts if `*` follows.
+    Slash,
+    Comment,
+    /// After a `*` in a comment: it ends if `/` follows.
+    CommentStar,
+    Str,
+    /// After a `\` in a string.
+    StrEsc,
+    /// After `\S` in a string.
+    StrEscS,
+    /// After `\S\`: the next byte is a character, a quote included.
+    StrEscS2,
+}
+
+impl Lex {
+    /// Takes one byte; true when it is the `;` that ends a statement.
+    fn step(&mut self, c: u8) -> bool {
+        loop {
+            *self = match (*self, c) {
+                (Lex::Normal, b';') => return true,
+                (Lex::Normal, b'\'') => Lex::Str,
+                (Lex::Normal, b'/') => Lex::Slash,
+                (Lex::Normal, _) => Lex::Normal,
+                (Lex::Slash, b'*') => Lex::Comment,
+                (Lex::Slash, _) => {
+                    *self = Lex::Normal;
+                    continue;
+                }
+                (Lex::Comment, b'*') | (Lex::CommentStar, b'*') => Lex::CommentStar,
+                (Lex::Comment, _) => Lex::Comment,
+                (Lex::CommentStar, b'/') => Lex::Normal,
+                (Lex::CommentStar, _) => Lex::Comment,
+                (Lex::Str, b'\'') => Lex::Normal,
+                (Lex::Str, b'\\') => Lex::StrEsc,
+                (Lex::Str, _) => Lex::Str,
+                (Lex::StrEsc, b'\\') => Lex::Str,
+                (Lex::StrEsc, b'S') => Lex::StrEscS,
+                (Lex::StrEscS, b'\\') => Lex::StrEscS2,
+                (Lex::StrEsc | Lex::StrEscS, _) => {
+                    *self = Lex::Str;
+                    continue;
+                }
+                (Lex::StrEscS2, _) => Lex::Str,
+            };
+            return false;
+        }
+    }
+}
+
+/// A recursive-descent parser over one statement at a time: `b` holds the current statement
+/// (up to and including its `;`), read from `src` by [`Parser::next_statement`].
+struct Parser<'a, R> {
+    src: R,
+    b: Vec<u8>,
     i: usize,
     line: u32,
     path: &'a Path,
     ent: Option<u32>,
+    depth: usize,
+    lex: Lex,
 }
 
-impl Parser<'_> {
+impl<'a, R: BufRead> Parser<'a, R> {
+    fn new(src: R, path: &'a Path) -> Self {
+        Parser {
+            src,
+            b: Vec::new(),
+            i: 0,
+            line: 1,
+            path,
+            ent: None,
+            depth: 0,
+            lex: Lex::Normal,
+        }
+    }
+
+    /// Replaces `b` with the next statement: the bytes up to and including the next `;`
+    /// outside strings and comments, or the rest of the file when none comes.
+    fn next_statement(&mut self) -> Result<()> {
+        self.b.clear();
+        self.i = 0;
+        let mut lead_lines = 0u32;
+        let mut started = false;
+        loop {
+            let buf = match self.src.fill_buf() {
+                Ok(b) => b,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => return Err(Error::io(self.path, e)),
+            };
+            if buf.is_empty() {
+                return Ok(());
+            }
+            let mut end = None;
+            for (k, &c) in buf.iter().enumerate() {
+                if !started {
+                    match c {
+                        b'\n' => lead_lines += 1,
+                        b' ' | b'\t' | b'\r' => {}
+                        _ => started = true,
+                    }
+                }
+                if self.lex.step(c) {
+                    end = Some(k + 1);
+                    break;
+                }
+            }
+            let take = end.unwrap_or(buf.len());
+            if self.b.len() + take > MAX_STATEMENT {
+                let at = format!("line {}", self.line.saturating_add(lead_lines));
+                return Err(Error::input(
+                    self.path,
+                    Some(at),
+                    format!(
+                        "an entity instance longer than {} MiB (no ';' ends it)",
+                        MAX_STATEMENT >> 20
+                    ),
+                ));
+            }
+            self.b.extend_from_slice(&buf[..take]);
+            self.src.consume(take);
+            if end.is_some() {
+                return Ok(());
+            }
+        }
+    }
+
+    fn newline(&mut self) {
+        self.line = self.line.saturating_add(1);
+    }
+
     fn err(&self, what: impl Into<String>) -> Error {
         let at = match self.ent {
             Some(id) => format!("line {}, #{id}", self.line),
@@ -180,7 +315,7 @@ impl Parser<'_> {
         loop {
             match self.peek() {
                 Some(b'\n') => {
-                    self.line += 1;
+                    self.newline();
                     self.i += 1;
                 }
                 Some(b' ' | b'\t' | b'\r') => self.i += 1,
@@ -194,7 +329,7 @@ impl Parser<'_> {
                                 break;
                             }
                             Some(b'\n') => {
-                                self.line += 1;
+                                self.newline();
                                 self.i += 1;
                             }
                             Some(_) => self.i += 1,
@@ -242,6 +377,7 @@ impl Parser<'_> {
     }
 
     fn file(&mut self) -> Result<StepFile> {
+        self.next_statement()?;
         if self.b.starts_with(&[0xEF, 0xBB, 0xBF]) {
             return Err(self.err(
                 "the file starts with a UTF-8 byte-order mark; STEP files must start with ISO-10303-21;",
@@ -254,6 +390,7 @@ impl Parser<'_> {
             )));
         }
         self.expect(b';')?;
+        self.next_statement()?;
         let kw = self.keyword()?;
         if kw != "HEADER" {
             return Err(self.err(format!("expected HEADER; section, found {kw}")));
@@ -265,6 +402,7 @@ impl Parser<'_> {
             ..Default::default()
         };
         loop {
+            self.next_statement()?;
             let kw = self.keyword()?;
             match kw.as_str() {
                 "DATA" => {
@@ -297,6 +435,7 @@ impl Parser<'_> {
         let mut h = Header::default();
         let mut seen = [false; 3];
         loop {
+            self.next_statement()?;
             let kw = self.keyword()?;
             if kw == "ENDSEC" {
                 self.expect(b';')?;
@@ -347,6 +486,7 @@ impl Parser<'_> {
 
     fn data(&mut self, out: &mut StepFile) -> Result<()> {
         loop {
+            self.next_statement()?;
             self.ws()?;
             match self.peek() {
                 Some(b'#') => {}
@@ -436,6 +576,16 @@ impl Parser<'_> {
 
     /// Values up to and including the closing parenthesis (the opening one is consumed).
     fn list_tail(&mut self) -> Result<Vec<Value>> {
+        if self.depth >= MAX_DEPTH {
+            return Err(self.err(format!("lists nested deeper than {MAX_DEPTH}")));
+        }
+        self.depth += 1;
+        let items = self.list_items();
+        self.depth -= 1;
+        items
+    }
+
+    fn list_items(&mut self) -> Result<Vec<Value>> {
         let mut items = Vec::new();
         self.ws()?;
         if self.peek() == Some(b')') {
@@ -597,7 +747,7 @@ impl Parser<'_> {
                 }
                 b'\\' => self.escape(&mut out)?,
                 b'\n' => {
-                    self.line += 1;
+                    self.newline();
                     out.push(b'\n');
                 }
                 _ => out.push(c),

@@ -11,7 +11,7 @@ use std::sync::Arc;
 
 use crossbeam::channel::{bounded, Receiver, Sender};
 
-use super::PointSource;
+use super::{Input, PointSource};
 use crate::cloud::PointChunk;
 use crate::error::{Error, Result};
 use crate::geom::Point3;
@@ -74,9 +74,56 @@ fn e57_error(path: &Path, at: Option<String>, e: e57::Error) -> Error {
 
 /// Opens an E57 file and starts decoding its scans on a background thread.
 pub fn open_e57_points(path: &Path) -> Result<E57Points> {
-    let reader = e57::E57Reader::from_file(path).map_err(|e| e57_error(path, None, e))?;
+    let input = Input::open(path)?;
+    input.expect_magic(b"ASTM-E57", "E57")?;
+    open_e57_input(input)
+}
+
+/// Fewest bits one record of `pc` takes in the file (0 when every field is constant).
+fn record_bits(pc: &e57::PointCloud) -> u64 {
+    use e57::RecordDataType as T;
+    let int_bits = |min: i64, max: i64| {
+        let span = (max as i128 - min as i128).max(0) as u128;
+        u64::from(128 - span.leading_zeros())
+    };
+    pc.prototype
+        .iter()
+        .map(|r| match r.data_type {
+            T::Single { .. } => 32,
+            T::Double { .. } => 64,
+            T::ScaledInteger { min, max, .. } | T::Integer { min, max } => int_bits(min, max),
+        })
+        .sum()
+}
+
+/// Starts decoding the scans of an opened E57 file (it must be a regular file: E57 is read by
+/// seeking); record counts the file is too short to hold are refused first.
+pub fn open_e57_input(input: Input) -> Result<E57Points> {
+    let path = input.path.clone();
+    let len = input.len;
+    let file = input.seekable("E57")?;
+    let reader = e57::E57Reader::new(std::io::BufReader::new(file))
+        .map_err(|e| e57_error(&path, None, e))?;
+    let path = path.as_path();
     let clouds = reader.pointclouds();
-    let total = clouds.iter().map(|pc| pc.records).sum();
+    let mut total = 0u64;
+    for (i, pc) in clouds.iter().enumerate() {
+        let bits = record_bits(pc);
+        let room = len.unwrap_or(u64::MAX).saturating_mul(8) / bits.max(1);
+        // Constant fields take no bits; such a scan still cannot outnumber the file's bits.
+        if pc.records > room {
+            return Err(Error::input(
+                path,
+                Some(format!("scan {i}")),
+                format!(
+                    "claims {} records of {bits} bits but the file is only {} bytes",
+                    pc.records,
+                    len.unwrap_or(0)
+                ),
+            ));
+        }
+        total = total.saturating_add(pc.records);
+    }
     // Colours only make sense when every point can carry one.
     let colors = !clouds.is_empty() && clouds.iter().all(|pc| pc.has_color());
     let (tx, chunks) = bounded(2);

@@ -1,20 +1,37 @@
 //! LAS/LAZ reader (1.0–1.4, all point formats the `las` crate knows), streamed in chunks.
+//!
+//! Uncompressed LAS is read front to back from one stream (so a FIFO or pipe works): the
+//! header, a skip to the point data, then fixed-size records. LAZ is decoded by the `las`
+//! crate, which seeks (to its chunk table and back), so it needs a regular file.
 
 use std::fs::File;
-use std::io::{BufReader, Read, Seek, SeekFrom};
+use std::io::{BufReader, Cursor, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
-use super::{file_len, finite_point, PointSource};
+use super::{finite_point, not_regular, Input, PointSource, Stream};
 use crate::cloud::PointChunk;
 use crate::error::{Error, Result};
+
+/// Most points a LAZ file is believed to hold per byte of file. LASzip codes a run of
+/// identical points in well under a bit each, so the bound is loose on purpose: it only
+/// catches headers whose count no file of that size could hold.
+pub const LAZ_MAX_POINTS_PER_BYTE: u64 = 1024;
 
 /// A chunked point stream over a LAS or LAZ file (not `Send`: open it in the reading thread).
 pub struct LasPoints {
     path: PathBuf,
-    reader: las::Reader,
+    source: Source,
     buf: las::PointData,
     total: u64,
     delivered: u64,
+}
+
+/// Where the point records come from.
+enum Source {
+    /// Uncompressed records, read straight from the stream.
+    Raw(Stream),
+    /// LAZ, decoded by the `las` crate.
+    Laz(Box<las::Reader>),
 }
 
 impl std::fmt::Debug for LasPoints {
@@ -29,15 +46,92 @@ impl std::fmt::Debug for LasPoints {
 
 /// Opens a LAS/LAZ file; uncompressed files too short for their header's point count fail here.
 pub fn open_las_points(path: &Path) -> Result<LasPoints> {
-    check_uncompressed_length(path)?;
-    let reader = open_reader(path)?;
-    let total = reader.header().number_of_points();
-    let buf = las::PointDataBuilder::new()
-        .for_header(reader.header())
-        .build();
+    open_las_input(Input::open(path)?)
+}
+
+/// Counts the bytes read through it (the raw header's size depends on its version).
+struct Counted<R> {
+    inner: R,
+    n: u64,
+}
+
+impl<R: Read> Read for Counted<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let k = self.inner.read(buf)?;
+        self.n += k as u64;
+        Ok(k)
+    }
+}
+
+/// Reads a LAS/LAZ header from an opened input and sets up its point stream.
+pub fn open_las_input(input: Input) -> Result<LasPoints> {
+    let path = input.path.clone();
+    let len = input.len;
+    let (head, file) = input.into_parts();
+    // Unbuffered for the header's few dozen fields, so that the file can still be rewound
+    // for LAZ or handed on, with the unread rest of `head`, for LAS.
+    let mut counted = Counted {
+        inner: Cursor::new(head).chain(file),
+        n: 0,
+    };
+    let raw = las::raw::Header::read_from(&mut counted).map_err(|e| las_error(&path, e))?;
+    let consumed = counted.n;
+    let (head, mut file) = counted.inner.into_inner();
+    let offset = u64::from(raw.offset_to_point_data);
+    let header = las::Header::from_raw(raw).map_err(|e| las_error(&path, e))?;
+    let total = header.number_of_points();
+    let buf = las::PointDataBuilder::new().for_header(&header).build();
+    if header.point_format().is_compressed {
+        let Some(len) = len else {
+            return Err(not_regular(&path, "LAZ"));
+        };
+        if total > len.saturating_mul(LAZ_MAX_POINTS_PER_BYTE) {
+            return Err(Error::input(
+                &path,
+                None,
+                format!("header claims {total} points but the file is only {len} bytes"),
+            ));
+        }
+        check_laz_chunk_table(&path, &mut file, offset, len, total)?;
+        file.seek(SeekFrom::Start(0))
+            .map_err(|e| Error::io(&path, e))?;
+        let reader = open_laz(&path, file)?;
+        return Ok(LasPoints {
+            path,
+            source: Source::Laz(Box::new(reader)),
+            buf,
+            total,
+            delivered: 0,
+        });
+    }
+    let record_len = buf.record_len() as u64;
+    if record_len == 0 {
+        return Err(Error::input(&path, None, "point records of 0 bytes"));
+    }
+    if offset < consumed {
+        return Err(Error::input(
+            &path,
+            None,
+            format!("offset to point data {offset} lies inside the {consumed}-byte header"),
+        ));
+    }
+    if let Some(len) = len {
+        let room = len.saturating_sub(offset) / record_len;
+        if room < total {
+            return Err(truncated(&path, total, room));
+        }
+    }
+    let mut stream: Stream = Box::new(head.chain(BufReader::with_capacity(1 << 20, file)));
+    // The VLRs between header and points say nothing plumb uses.
+    let gap = offset - consumed;
+    let skipped = std::io::copy(&mut stream.as_mut().take(gap), &mut std::io::sink())
+        .map_err(|e| Error::io(&path, e))?;
+    if skipped < gap {
+        return Err(truncated(&path, total, 0));
+    }
     Ok(LasPoints {
-        path: path.to_path_buf(),
-        reader,
+        path,
+        source: Source::Raw(stream),
         buf,
         total,
         delivered: 0,
@@ -46,22 +140,29 @@ pub fn open_las_points(path: &Path) -> Result<LasPoints> {
 
 /// A reader that decodes LAZ chunks in parallel on the rayon pool (the LAS bytes themselves are
 /// read on the calling thread); a LAZ file the parallel decoder refuses (e.g. no chunk table)
-/// is read sequentially.
-fn open_reader(path: &Path) -> Result<las::Reader> {
-    let open = |par: las::LazParallelism| {
-        let file = File::open(path).map_err(|e| Error::io(path, e))?;
+/// is read sequentially, from the same file rewound.
+fn open_laz(path: &Path, file: File) -> Result<las::Reader> {
+    let open = |file: File, par: las::LazParallelism| {
         let opts = las::ReaderOptions::default().with_laz_parallelism(par);
         las::Reader::with_options(BufReader::with_capacity(1 << 20, file), opts)
             .map_err(|e| las_error(path, e))
     };
-    open(las::LazParallelism::Yes).or_else(|_| open(las::LazParallelism::No))
+    let again = file.try_clone().map_err(|e| Error::io(path, e))?;
+    open(file, las::LazParallelism::Yes).or_else(|_| {
+        let mut f = again;
+        f.seek(SeekFrom::Start(0)).map_err(|e| Error::io(path, e))?;
+        open(f, las::LazParallelism::No)
+    })
 }
 
 /// Header bounds of a LAS/LAZ file, `[min, max]` in world coordinates.
 pub fn las_header_bounds(path: &Path) -> Result<[[f64; 3]; 2]> {
-    let reader = las::Reader::from_path(path).map_err(|e| las_error(path, e))?;
-    let b = reader.header().bounds();
-    Ok([[b.min.x, b.min.y, b.min.z], [b.max.x, b.max.y, b.max.z]])
+    let mut r = Input::open(path)?.stream();
+    let raw = las::raw::Header::read_from(&mut r).map_err(|e| las_error(path, e))?;
+    Ok([
+        [raw.min_x, raw.min_y, raw.min_z],
+        [raw.max_x, raw.max_y, raw.max_z],
+    ])
 }
 
 fn las_error(path: &Path, e: las::Error) -> Error {
@@ -76,34 +177,14 @@ fn truncated(path: &Path, total: u64, got: u64) -> Error {
     )
 }
 
-/// For uncompressed LAS, compares the point count with the bytes after the point-data offset.
-fn check_uncompressed_length(path: &Path) -> Result<()> {
-    let file = File::open(path).map_err(|e| Error::io(path, e))?;
-    let raw = las::raw::Header::read_from(BufReader::new(file)).map_err(|e| las_error(path, e))?;
-    let total = raw
-        .large_file
-        .map(|l| l.number_of_point_records)
-        .filter(|&n| n > 0)
-        .unwrap_or(raw.number_of_point_records as u64);
-    let len = file_len(path)?;
-    // Bits 6 and 7 of the format byte mark LAZ compression.
-    if raw.point_data_record_format & 0xC0 != 0 {
-        return check_laz_chunk_table(path, raw.offset_to_point_data as u64, len, total);
-    }
-    if raw.point_data_record_length == 0 {
-        return Ok(());
-    }
-    let room =
-        len.saturating_sub(raw.offset_to_point_data as u64) / raw.point_data_record_length as u64;
-    if room < total {
-        return Err(truncated(path, total, room));
-    }
-    Ok(())
-}
-
 /// LAZ data starts with the offset of its chunk table, written last: a cut file points past its end.
-fn check_laz_chunk_table(path: &Path, data_start: u64, len: u64, total: u64) -> Result<()> {
-    let mut file = File::open(path).map_err(|e| Error::io(path, e))?;
+fn check_laz_chunk_table(
+    path: &Path,
+    file: &mut File,
+    data_start: u64,
+    len: u64,
+    total: u64,
+) -> Result<()> {
     let mut b = [0u8; 8];
     let read = file
         .seek(SeekFrom::Start(data_start))
@@ -123,6 +204,20 @@ fn check_laz_chunk_table(path: &Path, data_start: u64, len: u64, total: u64) -> 
     Ok(())
 }
 
+/// Reads until `buf` is full or the stream ends; returns the bytes read.
+fn read_full(r: &mut dyn Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut got = 0;
+    while got < buf.len() {
+        match r.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(k) => got += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(got)
+}
+
 impl PointSource for LasPoints {
     fn total_hint(&self) -> Option<u64> {
         Some(self.total)
@@ -133,22 +228,34 @@ impl PointSource for LasPoints {
         if want == 0 {
             return Ok(0);
         }
-        let got = match self.reader.fill_points(want, &mut self.buf) {
-            Ok(n) => n,
-            Err(las::Error::Io(e)) if e.kind() == std::io::ErrorKind::UnexpectedEof => {
-                return Err(truncated(&self.path, self.total, self.delivered))
+        let got = match &mut self.source {
+            Source::Raw(stream) => {
+                let record_len = self.buf.record_len().max(1);
+                let bytes = self.buf.resize_for(want as usize);
+                let n = read_full(stream.as_mut(), bytes).map_err(|e| Error::io(&self.path, e))?;
+                let whole = (n / record_len) as u64;
+                if whole < want {
+                    return Err(truncated(&self.path, self.total, self.delivered + whole));
+                }
+                whole
             }
-            Err(e) => {
-                let what = format!(
-                    "corrupt or truncated point data (header says {} points): {e}",
-                    self.total
-                );
-                return Err(Error::input(
-                    &self.path,
-                    Some(format!("point {}", self.delivered)),
-                    what,
-                ));
-            }
+            Source::Laz(reader) => match reader.fill_points(want, &mut self.buf) {
+                Ok(n) => n,
+                Err(las::Error::Io(e)) if e.kind() == std::io::ErrorKind::UnexpectedEof => {
+                    return Err(truncated(&self.path, self.total, self.delivered))
+                }
+                Err(e) => {
+                    let what = format!(
+                        "corrupt or truncated point data (header says {} points): {e}",
+                        self.total
+                    );
+                    return Err(Error::input(
+                        &self.path,
+                        Some(format!("point {}", self.delivered)),
+                        what,
+                    ));
+                }
+            },
         };
         if got < want {
             return Err(truncated(&self.path, self.total, self.delivered + got));

@@ -7,8 +7,8 @@ pub mod ply;
 pub mod xyz;
 
 use std::fs::File;
-use std::io::Read;
-use std::path::Path;
+use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
+use std::path::{Path, PathBuf};
 
 use crate::cloud::PointChunk;
 use crate::error::{Error, Result};
@@ -45,34 +45,187 @@ pub enum Scan {
 /// Extensions [`open_scan`] understands, for error messages.
 pub const SCAN_EXTENSIONS: &str = ".las .laz .e57 .ply .obj .xyz .txt .pts .csv";
 
+/// Bytes read ahead of the format readers to check magic numbers (the longest is E57's 8).
+const HEAD_BYTES: usize = 16;
+
+/// A byte stream the readers parse front to back.
+pub type Stream = Box<dyn BufRead>;
+
+/// An input file opened once: the first bytes already read (for magic numbers), the rest
+/// still in the file. FIFOs and pipes work because nothing is opened twice or rewound; only
+/// the random-access formats (LAZ, E57) ask for a regular file.
+#[derive(Debug)]
+pub struct Input {
+    /// The file, for error messages.
+    pub path: PathBuf,
+    head: Vec<u8>,
+    file: File,
+    /// Length in bytes of a regular file; `None` for a FIFO, pipe or device.
+    pub len: Option<u64>,
+}
+
+impl Input {
+    /// Opens `path` for reading and reads its first bytes.
+    ///
+    /// On Unix the open does not wait for a FIFO's writer: a FIFO with no writer reads as an
+    /// empty file (and so fails at once with the format's "empty" error) instead of blocking
+    /// forever; one whose writer is already waiting streams normally.
+    pub fn open(path: &Path) -> Result<Input> {
+        let file = open_no_wait(path).map_err(|e| Error::io(path, e))?;
+        let meta = file.metadata().map_err(|e| Error::io(path, e))?;
+        let len = meta.is_file().then_some(meta.len());
+        let mut head = Vec::with_capacity(HEAD_BYTES);
+        (&file)
+            .take(HEAD_BYTES as u64)
+            .read_to_end(&mut head)
+            .map_err(|e| Error::io(path, e))?;
+        Ok(Input {
+            path: path.to_path_buf(),
+            head,
+            file,
+            len,
+        })
+    }
+
+    /// The first bytes of the file (fewer when the file is shorter).
+    pub fn head(&self) -> &[u8] {
+        &self.head
+    }
+
+    /// Fails with a format error unless the file starts with `magic`.
+    pub fn expect_magic(&self, magic: &[u8], kind: &str) -> Result<()> {
+        let head = &self.head[..self.head.len().min(magic.len())];
+        if head == magic {
+            return Ok(());
+        }
+        Err(Error::format(
+            &self.path,
+            format!(
+                "not a {kind} file: starts with {:?}, expected {:?}",
+                String::from_utf8_lossy(head),
+                String::from_utf8_lossy(magic)
+            ),
+        ))
+    }
+
+    /// The whole file as a buffered stream from its first byte.
+    pub fn stream(self) -> Stream {
+        let rest = BufReader::with_capacity(1 << 16, self.file);
+        Box::new(std::io::Cursor::new(self.head).chain(rest))
+    }
+
+    /// The first bytes and the file positioned just after them, for a reader that decides
+    /// between streaming and seeking itself.
+    pub(crate) fn into_parts(self) -> (Vec<u8>, File) {
+        (self.head, self.file)
+    }
+
+    /// The file rewound to its start, for a format read by seeking; `kind` names the format
+    /// in the error for a FIFO, pipe or device.
+    pub fn seekable(self, kind: &str) -> Result<File> {
+        if self.len.is_none() {
+            return Err(not_regular(&self.path, kind));
+        }
+        let mut file = self.file;
+        file.seek(SeekFrom::Start(0))
+            .map_err(|e| Error::io(&self.path, e))?;
+        Ok(file)
+    }
+}
+
+/// The error for a random-access format given a FIFO, pipe or device.
+pub(crate) fn not_regular(path: &Path, kind: &str) -> Error {
+    Error::input(
+        path,
+        None,
+        format!("not a regular file (a FIFO, pipe or device); {kind} is read by seeking, so it needs a regular file"),
+    )
+}
+
+#[cfg(unix)]
+fn open_no_wait(path: &Path) -> std::io::Result<File> {
+    use rustix::fs::{fcntl_getfl, fcntl_setfl, OFlags};
+    use std::os::unix::fs::OpenOptionsExt;
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(OFlags::NONBLOCK.bits() as i32)
+        .open(path)?;
+    // Non-blocking only for the open: reads must wait for a writer's data, not fail with EAGAIN.
+    let flags = fcntl_getfl(&file)?;
+    fcntl_setfl(&file, flags - OFlags::NONBLOCK)?;
+    Ok(file)
+}
+
+#[cfg(not(unix))]
+fn open_no_wait(path: &Path) -> std::io::Result<File> {
+    File::open(path)
+}
+
+/// Reads one line, its `\n` included, into `buf` (cleared first); `Ok(None)` when the line
+/// runs past `max` bytes before its newline, `Ok(Some(0))` at the end of the stream.
+pub(crate) fn read_line_bounded(
+    r: &mut dyn BufRead,
+    buf: &mut Vec<u8>,
+    max: usize,
+) -> std::io::Result<Option<usize>> {
+    buf.clear();
+    let n = r.take(max as u64 + 1).read_until(b'\n', buf)?;
+    if n > max && !buf.ends_with(b"\n") {
+        return Ok(None);
+    }
+    Ok(Some(n))
+}
+
+/// The error for a line longer than a reader's bound.
+pub(crate) fn line_too_long(path: &Path, line: u64, max: usize) -> Error {
+    Error::input(
+        path,
+        Some(format!("line {line}")),
+        format!("longer than {max} bytes (a binary file, or text without line breaks?)"),
+    )
+}
+
 /// Opens a scan by extension (case-insensitive), after checking the file's magic bytes.
 pub fn open_scan(path: &Path) -> Result<Scan> {
-    match extension(path).as_str() {
+    let ext = extension(path);
+    if !matches!(
+        ext.as_str(),
+        "las" | "laz" | "e57" | "ply" | "obj" | "xyz" | "txt" | "pts" | "csv"
+    ) {
+        return Err(Error::format(
+            path,
+            format!("extension {ext:?} is not a scan format; supported: {SCAN_EXTENSIONS}"),
+        ));
+    }
+    let input = Input::open(path)?;
+    match ext.as_str() {
         "las" | "laz" => {
-            check_magic(path, b"LASF", "LAS/LAZ")?;
-            Ok(Scan::Points(Box::new(las::open_las_points(path)?)))
+            if ext == "laz" && input.len.is_none() {
+                return Err(not_regular(path, "LAZ"));
+            }
+            input.expect_magic(b"LASF", "LAS/LAZ")?;
+            Ok(Scan::Points(Box::new(las::open_las_input(input)?)))
         }
         "e57" => {
-            check_magic(path, b"ASTM-E57", "E57")?;
-            Ok(Scan::Points(Box::new(self::e57::open_e57_points(path)?)))
+            if input.len.is_none() {
+                return Err(not_regular(path, "E57"));
+            }
+            input.expect_magic(b"ASTM-E57", "E57")?;
+            Ok(Scan::Points(Box::new(self::e57::open_e57_input(input)?)))
         }
         "ply" => {
-            check_magic(path, b"ply", "PLY")?;
-            if ply::ply_has_faces(path)? {
-                Ok(Scan::Mesh(ply::read_ply_mesh(path)?))
-            } else {
-                Ok(Scan::Points(Box::new(ply::open_ply_points(path)?)))
-            }
+            input.expect_magic(b"ply", "PLY")?;
+            let len = input.len;
+            ply::open_ply_scan(path, input.stream(), len)
         }
-        "obj" => match obj::read_obj_any(path)? {
+        "obj" => match obj::read_obj_from(path, input.stream())? {
             obj::ObjContent::Mesh(m) => Ok(Scan::Mesh(m)),
             obj::ObjContent::Points(c) => Ok(Scan::Points(Box::new(MemoryPoints::new(c)))),
         },
-        "xyz" | "txt" | "pts" | "csv" => Ok(Scan::Points(Box::new(xyz::open_xyz(path)?))),
-        other => Err(Error::format(
+        _ => Ok(Scan::Points(Box::new(xyz::XyzPoints::from_stream(
             path,
-            format!("extension {other:?} is not a scan format; supported: {SCAN_EXTENSIONS}"),
-        )),
+            input.stream(),
+        )))),
     }
 }
 
@@ -81,8 +234,10 @@ pub fn read_mesh(path: &Path) -> Result<MeshRead> {
     match extension(path).as_str() {
         "obj" => obj::read_obj(path),
         "ply" => {
-            check_magic(path, b"ply", "PLY")?;
-            ply::read_ply_mesh(path)
+            let input = Input::open(path)?;
+            input.expect_magic(b"ply", "PLY")?;
+            let len = input.len;
+            ply::read_ply_mesh_from(path, input.stream(), len)
         }
         other => Err(Error::format(
             path,
@@ -149,28 +304,6 @@ pub(crate) fn extension(path: &Path) -> String {
         .unwrap_or_default()
 }
 
-/// Fails with a format error unless the file starts with `magic`.
-pub(crate) fn check_magic(path: &Path, magic: &[u8], kind: &str) -> Result<()> {
-    let mut head = Vec::with_capacity(magic.len());
-    File::open(path)
-        .map_err(|e| Error::io(path, e))?
-        .take(magic.len() as u64)
-        .read_to_end(&mut head)
-        .map_err(|e| Error::io(path, e))?;
-    if head == magic {
-        Ok(())
-    } else {
-        Err(Error::format(
-            path,
-            format!(
-                "not a {kind} file: starts with {:?}, expected {:?}",
-                String::from_utf8_lossy(&head),
-                String::from_utf8_lossy(magic)
-            ),
-        ))
-    }
-}
-
 /// A point built from three coordinates, rejected unless all are finite.
 pub(crate) fn finite_point(
     path: &Path,
@@ -200,13 +333,6 @@ pub(crate) fn clean_face(vertices: &mut Vec<u32>) -> usize {
     sorted.sort_unstable();
     sorted.dedup();
     sorted.len()
-}
-
-/// Size of a file in bytes.
-pub(crate) fn file_len(path: &Path) -> Result<u64> {
-    std::fs::metadata(path)
-        .map(|m| m.len())
-        .map_err(|e| Error::io(path, e))
 }
 
 #[cfg(test)]

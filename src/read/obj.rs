@@ -3,14 +3,17 @@
 //! Own parser rather than tobj: tobj loses `o` names when `g` follows and keeps faces like `f 1 1 2`.
 
 use std::collections::HashMap;
-use std::fs::File;
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 
-use super::{clean_face, finite_point, MeshRead};
+use super::{clean_face, finite_point, line_too_long, read_line_bounded, Input, MeshRead, Stream};
 use crate::cloud::PointChunk;
 use crate::error::{Error, Result};
 use crate::mesh::{Face, Mesh};
+
+/// Longest line accepted. A face line lists its corners, and CAD exporters write polygons
+/// with thousands of them, so the bound is generous; it only stops a file without line
+/// breaks from being read into one buffer.
+pub const MAX_LINE: usize = 1 << 20;
 
 /// What an OBJ file holds: a mesh when it has faces, else a point cloud of its vertices.
 #[derive(Debug, Clone)]
@@ -48,16 +51,20 @@ pub fn read_obj_points(path: &Path) -> Result<PointChunk> {
 
 /// Reads an OBJ file as a mesh or, when it has no faces, as points.
 pub fn read_obj_any(path: &Path) -> Result<ObjContent> {
-    let file = File::open(path).map_err(|e| Error::io(path, e))?;
+    read_obj_from(path, Input::open(path)?.stream())
+}
+
+/// Reads OBJ text from `reader` as a mesh or points; `path` names it in errors.
+pub fn read_obj_from(path: &Path, mut reader: Stream) -> Result<ObjContent> {
     let mut parser = ObjParser::new(path);
-    let mut reader = BufReader::with_capacity(1 << 16, file);
     let mut buf = Vec::new();
     let mut line_no = 0u64;
     loop {
-        buf.clear();
-        let n = reader
-            .read_until(b'\n', &mut buf)
+        let n = read_line_bounded(reader.as_mut(), &mut buf, MAX_LINE)
             .map_err(|e| Error::io(path, e))?;
+        let Some(n) = n else {
+            return Err(line_too_long(path, line_no + 1, MAX_LINE));
+        };
         if n == 0 {
             break;
         }

@@ -4,11 +4,12 @@
 //! vertices at a time, and header counts are checked against the file size before anything is
 //! allocated.
 
-use std::fs::File;
-use std::io::{BufRead, BufReader, Read};
+use std::io::{BufRead, Read};
 use std::path::{Path, PathBuf};
 
-use super::{clean_face, file_len, finite_point, MeshRead, PointSource};
+use super::{
+    clean_face, finite_point, line_too_long, read_line_bounded, Input, MeshRead, PointSource, Scan,
+};
 use crate::cloud::PointChunk;
 use crate::error::{Error, Result};
 use crate::geom::{Point3, Vector3};
@@ -16,6 +17,15 @@ use crate::mesh::{Face, Mesh};
 
 /// Longest header accepted; real headers are a few hundred bytes.
 const MAX_HEADER: u64 = 1 << 20;
+
+/// Longest ascii data line accepted: one record per line, and a face's index list can run to
+/// thousands of corners, so the bound is generous; it stops a line-less file from being read
+/// into one buffer.
+pub const MAX_LINE: usize = 1 << 20;
+
+/// Records reserved ahead from a header count at most: the count is a claim (checked against
+/// the length only when the file has one), so memory grows with the records actually read.
+const MAX_RESERVE: u64 = 1 << 20;
 
 /// A PLY scalar type.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -135,7 +145,7 @@ struct Header {
 }
 
 /// Reads a header from the start of `reader`; leaves it at the first data byte.
-fn read_header(path: &Path, reader: &mut BufReader<File>) -> Result<Header> {
+fn read_header(path: &Path, reader: &mut dyn BufRead, file_len: Option<u64>) -> Result<Header> {
     let mut buf = Vec::new();
     let mut len = 0u64;
     let mut line_no = 0u64;
@@ -144,7 +154,6 @@ fn read_header(path: &Path, reader: &mut BufReader<File>) -> Result<Header> {
     loop {
         buf.clear();
         let n = reader
-            .by_ref()
             .take(MAX_HEADER - len.min(MAX_HEADER))
             .read_until(b'\n', &mut buf)
             .map_err(|e| Error::io(path, e))?;
@@ -227,7 +236,9 @@ fn read_header(path: &Path, reader: &mut BufReader<File>) -> Result<Header> {
         len,
         lines: line_no,
     };
-    check_counts_fit(path, &header)?;
+    if let Some(file_len) = file_len {
+        check_counts_fit(path, &header, file_len)?;
+    }
     Ok(header)
 }
 
@@ -248,8 +259,8 @@ fn parse_property(words: &[&str]) -> Option<Property> {
 }
 
 /// Rejects headers whose counts the file cannot hold, before anything is allocated from them.
-fn check_counts_fit(path: &Path, header: &Header) -> Result<()> {
-    let mut room = file_len(path)?.saturating_sub(header.len);
+fn check_counts_fit(path: &Path, header: &Header, file_len: u64) -> Result<()> {
+    let mut room = file_len.saturating_sub(header.len);
     if header.encoding == Encoding::Ascii {
         // The last ascii value in a file may lack its trailing newline.
         room += 1;
@@ -280,16 +291,26 @@ fn check_counts_fit(path: &Path, header: &Header) -> Result<()> {
 enum ValueErr {
     Eof,
     Bad(String),
+    /// An ascii record line ran out of values before its properties did.
+    Short,
+    /// An ascii record line has values left after its properties; `used` were read.
+    Extra {
+        used: usize,
+    },
+    /// An ascii line ran past [`MAX_LINE`].
+    TooLong,
 }
 
-/// The data section, read value by value.
+/// The data section, read value by value (ascii: one record per line).
 struct Stream {
-    reader: BufReader<File>,
+    reader: super::Stream,
     encoding: Encoding,
     offset: u64,
     line: u64,
-    line_buf: String,
+    line_buf: Vec<u8>,
     cursor: usize,
+    /// Values taken from the current ascii line.
+    taken: usize,
 }
 
 impl Stream {
@@ -309,36 +330,71 @@ impl Stream {
         Ok(ty.decode(&b, self.encoding == Encoding::BinaryBe))
     }
 
+    /// The next value of the current ascii line.
     fn ascii_value(&mut self) -> std::result::Result<f64, ValueErr> {
+        let bytes = &self.line_buf;
+        let mut i = self.cursor;
+        while i < bytes.len() && bytes[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        if i >= bytes.len() {
+            return Err(ValueErr::Short);
+        }
+        let start = i;
+        while i < bytes.len() && !bytes[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        self.cursor = i;
+        self.taken += 1;
+        let tok = String::from_utf8_lossy(&bytes[start..i]);
+        tok.parse()
+            .map_err(|_| ValueErr::Bad(format!("{tok:?} is not a number")))
+    }
+
+    /// Starts a record: in ascii, reads its line (blank lines hold no values and are passed over).
+    fn begin_record(&mut self) -> std::result::Result<(), ValueErr> {
+        if self.encoding != Encoding::Ascii {
+            return Ok(());
+        }
         loop {
-            let bytes = self.line_buf.as_bytes();
-            let mut i = self.cursor;
-            while i < bytes.len() && bytes[i].is_ascii_whitespace() {
-                i += 1;
-            }
-            if i < bytes.len() {
-                let start = i;
-                while i < bytes.len() && !bytes[i].is_ascii_whitespace() {
-                    i += 1;
-                }
-                self.cursor = i;
-                let tok = &self.line_buf[start..i];
-                return tok
-                    .parse()
-                    .map_err(|_| ValueErr::Bad(format!("{tok:?} is not a number")));
-            }
-            self.line_buf.clear();
-            self.cursor = 0;
-            let n = self
-                .reader
-                .read_line(&mut self.line_buf)
+            let n = read_line_bounded(self.reader.as_mut(), &mut self.line_buf, MAX_LINE)
                 .map_err(|e| ValueErr::Bad(e.to_string()))?;
+            let Some(n) = n else {
+                self.line += 1;
+                return Err(ValueErr::TooLong);
+            };
             if n == 0 {
                 return Err(ValueErr::Eof);
             }
             self.offset += n as u64;
             self.line += 1;
+            self.cursor = 0;
+            self.taken = 0;
+            if !self.line_buf.iter().all(u8::is_ascii_whitespace) {
+                return Ok(());
+            }
         }
+    }
+
+    /// Ends a record: in ascii, its line must hold no further value.
+    fn end_record(&mut self) -> std::result::Result<(), ValueErr> {
+        if self.encoding != Encoding::Ascii {
+            return Ok(());
+        }
+        let rest = self.line_buf.get(self.cursor..).unwrap_or_default();
+        if rest.iter().all(u8::is_ascii_whitespace) {
+            Ok(())
+        } else {
+            Err(ValueErr::Extra { used: self.taken })
+        }
+    }
+
+    /// Values on the current ascii line.
+    fn line_values(&self) -> usize {
+        self.line_buf
+            .split(u8::is_ascii_whitespace)
+            .filter(|t| !t.is_empty())
+            .count()
     }
 
     /// Where the stream is, for error messages.
@@ -370,38 +426,80 @@ impl Stream {
         }
         Ok(())
     }
+
+    /// Reads one whole record with `f` between its start and its end.
+    fn record<T>(
+        &mut self,
+        f: impl FnOnce(&mut Self) -> std::result::Result<T, ValueErr>,
+    ) -> std::result::Result<T, ValueErr> {
+        self.begin_record()?;
+        let v = f(self)?;
+        self.end_record()?;
+        Ok(v)
+    }
 }
 
 /// Opens a PLY file and reads its header.
 fn open(path: &Path) -> Result<(Header, Stream)> {
-    let file = File::open(path).map_err(|e| Error::io(path, e))?;
-    let mut reader = BufReader::with_capacity(1 << 16, file);
-    let header = read_header(path, &mut reader)?;
+    let input = Input::open(path)?;
+    let len = input.len;
+    open_stream(path, input.stream(), len)
+}
+
+/// Reads the header from `reader`; `len` is the file's length when it has one.
+fn open_stream(
+    path: &Path,
+    mut reader: super::Stream,
+    len: Option<u64>,
+) -> Result<(Header, Stream)> {
+    let header = read_header(path, reader.as_mut(), len)?;
     let stream = Stream {
         reader,
         encoding: header.encoding,
         offset: header.len,
         line: header.lines,
-        line_buf: String::new(),
+        line_buf: Vec::new(),
         cursor: 0,
+        taken: 0,
     };
     Ok((header, stream))
 }
 
 /// An error while reading record `index` of element `el`.
+///
+/// Ascii errors are at their line (`line N`, the record named in the message); binary ones at
+/// the record and byte.
 fn record_error(path: &Path, s: &Stream, el: &Element, index: u64, e: ValueErr) -> Error {
-    let at = Some(format!("{} {index}, {}", el.name, s.position()));
-    match e {
-        ValueErr::Eof => Error::input(
-            path,
-            at,
-            format!(
-                "truncated: file ended in {} {index} of {}",
-                el.name, el.count
-            ),
-        ),
-        ValueErr::Bad(what) => Error::input(path, at, what),
+    if let ValueErr::TooLong = e {
+        return line_too_long(path, s.line, MAX_LINE);
     }
+    let (at, record) = match s.encoding {
+        Encoding::Ascii => (s.position(), format!("{} {index}: ", el.name)),
+        _ => (
+            format!("{} {index}, {}", el.name, s.position()),
+            String::new(),
+        ),
+    };
+    let props = el.props.len();
+    let what = match e {
+        ValueErr::Eof => format!(
+            "truncated: file ended in {} {index} of {}",
+            el.name, el.count
+        ),
+        ValueErr::Bad(what) => format!("{record}{what}"),
+        ValueErr::Short => format!(
+            "{} {index} has {} values, fewer than its {props} properties need",
+            el.name,
+            s.line_values()
+        ),
+        ValueErr::Extra { used } => format!(
+            "{} {index} has {} values, but its {props} properties take {used} (one record per line)",
+            el.name,
+            s.line_values()
+        ),
+        ValueErr::TooLong => format!("longer than {MAX_LINE} bytes"),
+    };
+    Error::input(path, Some(at), what)
 }
 
 /// True when the file has a non-empty face element (reads the header only).
@@ -574,7 +672,36 @@ impl std::fmt::Debug for PlyPoints {
 
 /// Opens a PLY file for streaming its vertices as points.
 pub fn open_ply_points(path: &Path) -> Result<PlyPoints> {
-    let (header, mut stream) = open(path)?;
+    let (header, stream) = open(path)?;
+    points_from(path, header, stream)
+}
+
+/// Reads a PLY scan from `reader` (`len`: the file's length, when it has one): a mesh when it
+/// has faces, else a point stream over its vertices. The header is read once.
+pub fn open_ply_scan(path: &Path, reader: super::Stream, len: Option<u64>) -> Result<Scan> {
+    let (header, stream) = open_stream(path, reader, len)?;
+    if header
+        .elements
+        .iter()
+        .any(|e| e.name == "face" && e.count > 0)
+    {
+        Ok(Scan::Mesh(mesh_from(path, header, stream)?))
+    } else {
+        Ok(Scan::Points(Box::new(points_from(path, header, stream)?)))
+    }
+}
+
+/// Reads a PLY mesh from `reader`; `len` is the file's length when it has one.
+pub fn read_ply_mesh_from(
+    path: &Path,
+    reader: super::Stream,
+    len: Option<u64>,
+) -> Result<MeshRead> {
+    let (header, stream) = open_stream(path, reader, len)?;
+    mesh_from(path, header, stream)
+}
+
+fn points_from(path: &Path, header: Header, mut stream: Stream) -> Result<PlyPoints> {
     let vi = header
         .elements
         .iter()
@@ -611,7 +738,10 @@ impl PointSource for PlyPoints {
         }
         for _ in 0..n {
             let index = self.next;
-            let v = read_vertex(&mut self.stream, &self.element, &self.layout)
+            let (el, layout) = (&self.element, &self.layout);
+            let v = self
+                .stream
+                .record(|s| read_vertex(s, el, layout))
                 .map_err(|e| record_error(&self.path, &self.stream, &self.element, index, e))?;
             let [x, y, z] = v.pos;
             out.positions.push(finite_point(&self.path, x, y, z, || {
@@ -672,17 +802,24 @@ impl PlyPoints {
 }
 
 fn skip_element(path: &Path, s: &mut Stream, el: &Element) -> Result<()> {
+    // An element without properties has no data: its records take no bytes and no lines.
+    if el.props.is_empty() {
+        return Ok(());
+    }
     for i in 0..el.count {
-        for p in &el.props {
-            s.skip(p).map_err(|e| record_error(path, s, el, i, e))?;
-        }
+        s.record(|s| el.props.iter().try_for_each(|p| s.skip(p)))
+            .map_err(|e| record_error(path, s, el, i, e))?;
     }
     Ok(())
 }
 
 /// Reads a PLY mesh: its vertices and the `vertex_indices` (or `vertex_index`) lists of its faces.
 pub fn read_ply_mesh(path: &Path) -> Result<MeshRead> {
-    let (header, mut stream) = open(path)?;
+    let (header, stream) = open(path)?;
+    mesh_from(path, header, stream)
+}
+
+fn mesh_from(path: &Path, header: Header, mut stream: Stream) -> Result<MeshRead> {
     let nverts = header
         .elements
         .iter()
@@ -728,10 +865,11 @@ fn read_vertices(
     positions: &mut Vec<Point3<f64>>,
 ) -> Result<()> {
     let layout = VertexLayout::new(path, el)?;
-    // The count was checked against the file size with the header.
-    positions.reserve(el.count as usize);
+    positions.reserve(el.count.min(MAX_RESERVE) as usize);
     for i in 0..el.count {
-        let v = read_vertex(s, el, &layout).map_err(|e| record_error(path, s, el, i, e))?;
+        let v = s
+            .record(|s| read_vertex(s, el, &layout))
+            .map_err(|e| record_error(path, s, el, i, e))?;
         positions.push(finite_point(path, v.pos[0], v.pos[1], v.pos[2], || {
             format!("vertex {i}")
         })?);
@@ -755,14 +893,16 @@ fn read_faces(
         .ok_or_else(|| Error::input(path, None, "face element has no vertex_indices list"))?;
     for i in 0..el.count {
         let mut vertices = Vec::new();
-        for (k, p) in el.props.iter().enumerate() {
-            let r = if k == key {
-                read_indices(s, p, nverts, &mut vertices)
-            } else {
-                s.skip(p)
-            };
-            r.map_err(|e| record_error(path, s, el, i, e))?;
-        }
+        s.record(|s| {
+            el.props.iter().enumerate().try_for_each(|(k, p)| {
+                if k == key {
+                    read_indices(s, p, nverts, &mut vertices)
+                } else {
+                    s.skip(p)
+                }
+            })
+        })
+        .map_err(|e| record_error(path, s, el, i, e))?;
         let distinct = clean_face(&mut vertices);
         if distinct < 3 {
             out.warnings.push(format!(

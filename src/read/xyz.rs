@@ -1,18 +1,19 @@
 //! XYZ/TXT/PTS reader: one point per line, x y z first, separated by spaces, commas or semicolons.
 
-use std::fs::File;
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 
-use super::{finite_point, PointSource};
+use super::{finite_point, line_too_long, read_line_bounded, Input, PointSource, Stream};
 use crate::cloud::PointChunk;
 use crate::error::{Error, Result};
 
+/// Longest line accepted: an xyz line is a few numbers, so anything longer is not a point
+/// file (or has no line breaks), and reading it whole would only exhaust memory.
+pub const MAX_LINE: usize = 4096;
+
 /// A chunked point stream over a text point file.
-#[derive(Debug)]
 pub struct XyzPoints {
     path: PathBuf,
-    reader: BufReader<File>,
+    reader: Stream,
     line_no: u64,
     points: u64,
     buf: Vec<u8>,
@@ -20,14 +21,16 @@ pub struct XyzPoints {
 
 /// Opens a text point file; extra columns after x y z are ignored (never guessed as normals or colours).
 pub fn open_xyz(path: &Path) -> Result<XyzPoints> {
-    let file = File::open(path).map_err(|e| Error::io(path, e))?;
-    Ok(XyzPoints {
-        path: path.to_path_buf(),
-        reader: BufReader::with_capacity(1 << 16, file),
-        line_no: 0,
-        points: 0,
-        buf: Vec::new(),
-    })
+    Ok(XyzPoints::from_stream(path, Input::open(path)?.stream()))
+}
+
+impl std::fmt::Debug for XyzPoints {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("XyzPoints")
+            .field("path", &self.path)
+            .field("line_no", &self.line_no)
+            .finish()
+    }
 }
 
 /// What one line holds.
@@ -54,6 +57,17 @@ fn split_line(text: &str) -> Line<'_> {
 }
 
 impl XyzPoints {
+    /// A point stream over text read from `reader`; `path` names it in errors.
+    pub fn from_stream(path: &Path, reader: Stream) -> XyzPoints {
+        XyzPoints {
+            path: path.to_path_buf(),
+            reader,
+            line_no: 0,
+            points: 0,
+            buf: Vec::new(),
+        }
+    }
+
     fn err(&self, what: impl Into<String>) -> Error {
         Error::input(&self.path, Some(format!("line {}", self.line_no)), what)
     }
@@ -90,11 +104,11 @@ impl PointSource for XyzPoints {
     fn read_chunk(&mut self, max: usize, out: &mut PointChunk) -> Result<usize> {
         let mut got = 0;
         while got < max {
-            self.buf.clear();
-            let n = self
-                .reader
-                .read_until(b'\n', &mut self.buf)
+            let n = read_line_bounded(self.reader.as_mut(), &mut self.buf, MAX_LINE)
                 .map_err(|e| Error::io(&self.path, e))?;
+            let Some(n) = n else {
+                return Err(line_too_long(&self.path, self.line_no + 1, MAX_LINE));
+            };
             if n == 0 {
                 if self.points == 0 {
                     return Err(Error::input(&self.path, None, "no points"));
