@@ -525,3 +525,36 @@ fn ply_vertex_claim_is_checked_against_the_length() {
         "{e}"
     );
 }
+
+// ------------------------------------------------------------ found by fuzzing (cargo fuzz)
+
+/// A LAZ file written by plumb, with its chunk table's chunk count overwritten.
+fn laz_with_chunk_count(dir: &Path, count: u32) -> PathBuf {
+    let pts: Vec<_> = (0..500)
+        .map(|i| nalgebra::Point3::new(i as f64 * 0.01, 0.0, 1.0))
+        .collect();
+    let p = dir.join("chunks.laz");
+    plumb::write::las::write_las(&p, &pts, None, true).unwrap();
+    let mut b = fs::read(&p).unwrap();
+    let data = u32::from_le_bytes(b[96..100].try_into().unwrap()) as usize;
+    let table = i64::from_le_bytes(b[data..data + 8].try_into().unwrap()) as usize;
+    b[table + 4..table + 8].copy_from_slice(&count.to_le_bytes());
+    fs::write(&p, &b).unwrap();
+    p
+}
+
+#[test]
+fn laz_chunk_table_claiming_billions_of_chunks_is_refused() {
+    // Fuzzing found it (las target, first minute): the LAZ decoder reserved 16 bytes per
+    // claimed chunk, 32 GB here, and the process aborted.
+    let d = tempfile::tempdir().unwrap();
+    let p = laz_with_chunk_count(d.path(), 2_023_071_091);
+    let r = check(
+        &design(d.path()),
+        &p,
+        &d.path().join("out"),
+        Duration::from_secs(60),
+        Some(1024),
+    );
+    assert_clean_error(&r, &p, "chunk table claims 2023071091 chunks");
+}

@@ -177,7 +177,9 @@ fn truncated(path: &Path, total: u64, got: u64) -> Error {
     )
 }
 
-/// LAZ data starts with the offset of its chunk table, written last: a cut file points past its end.
+/// LAZ data starts with the offset of its chunk table, written last: a cut file points past its
+/// end. The table starts with its chunk count, which the LAZ decoder allocates for before
+/// reading a chunk: a count the file cannot hold (every chunk takes at least a byte) is refused.
 fn check_laz_chunk_table(
     path: &Path,
     file: &mut File,
@@ -185,20 +187,43 @@ fn check_laz_chunk_table(
     len: u64,
     total: u64,
 ) -> Result<()> {
-    let mut b = [0u8; 8];
-    let read = file
-        .seek(SeekFrom::Start(data_start))
-        .and_then(|_| file.read_exact(&mut b));
-    if read.is_err() {
+    let mut read_u64_at = |at: u64| -> std::io::Result<[u8; 8]> {
+        let mut b = [0u8; 8];
+        file.seek(SeekFrom::Start(at))?;
+        file.read_exact(&mut b)?;
+        Ok(b)
+    };
+    let Ok(b) = read_u64_at(data_start) else {
         return Err(truncated(path, total, 0));
+    };
+    let mut table = i64::from_le_bytes(b);
+    // -1 means the writer could not seek back; the table offset is then in the last 8 bytes.
+    if table == -1 {
+        table = match len.checked_sub(8).map(&mut read_u64_at) {
+            Some(Ok(b)) => i64::from_le_bytes(b),
+            _ => -1,
+        };
     }
-    let table = i64::from_le_bytes(b);
-    // -1 means the writer could not seek back; the table is then found from the end of the file.
-    if table != -1 && (table < 0 || table as u64 >= len) {
+    if table < 0 || table as u64 >= len {
         return Err(Error::input(
             path,
             None,
             format!("truncated: header says {total} points, but the LAZ chunk table is at byte {table} of a {len}-byte file"),
+        ));
+    }
+    let Ok(head) = read_u64_at(table as u64) else {
+        return Err(Error::input(
+            path,
+            None,
+            format!("truncated: the LAZ chunk table at byte {table} runs past the end of the {len}-byte file"),
+        ));
+    };
+    let chunks = u32::from_le_bytes([head[4], head[5], head[6], head[7]]);
+    if u64::from(chunks) > len {
+        return Err(Error::input(
+            path,
+            None,
+            format!("the LAZ chunk table claims {chunks} chunks but the file is only {len} bytes"),
         ));
     }
     Ok(())
