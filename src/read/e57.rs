@@ -431,6 +431,56 @@ mod tests {
         assert!((b5 - want).norm() < 1e-9, "{b5}");
     }
 
+    /// CRC-32C (Castagnoli), as E57 pages carry it.
+    fn crc32c(data: &[u8]) -> u32 {
+        let mut crc = !0u32;
+        for &b in data {
+            crc ^= u32::from(b);
+            for _ in 0..8 {
+                crc = if crc & 1 == 1 {
+                    (crc >> 1) ^ 0x82F6_3B78
+                } else {
+                    crc >> 1
+                };
+            }
+        }
+        !crc
+    }
+
+    #[test]
+    fn a_record_count_the_file_cannot_hold_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("claim.e57");
+        let mut w = e57::E57Writer::from_file(&p, "g").unwrap();
+        let proto = vec![
+            e57::Record::CARTESIAN_X_F64,
+            e57::Record::CARTESIAN_Y_F64,
+            e57::Record::CARTESIAN_Z_F64,
+        ];
+        let mut pc = w.add_pointcloud("s", proto).unwrap();
+        for i in 0..10_000 {
+            let v = e57::RecordValue::Double(i as f64);
+            pc.add_point(vec![v.clone(), v.clone(), v]).unwrap();
+        }
+        pc.finalize().unwrap();
+        w.finalize().unwrap();
+        // Same-length edit of the XML record count, then the page's CRC (big-endian) redone.
+        let mut b = std::fs::read(&p).unwrap();
+        let needle = b"recordCount=\"10000\"";
+        let at = b.windows(needle.len()).position(|w| w == needle).unwrap() + 13;
+        b[at..at + 5].copy_from_slice(b"99999");
+        let page = at / 1024 * 1024;
+        let crc = crc32c(&b[page..page + 1020]);
+        b[page + 1020..page + 1024].copy_from_slice(&crc.to_be_bytes());
+        std::fs::write(&p, &b).unwrap();
+        let e = open_e57_points(&p).unwrap_err().to_string();
+        let want = format!(
+            "claim.e57: scan 0: claims 99999 records of 192 bits but the file is only {} bytes",
+            b.len()
+        );
+        assert!(e.contains(&want), "{e}");
+    }
+
     #[test]
     fn a_missing_or_bad_file_names_itself() {
         let dir = tempfile::tempdir().unwrap();
