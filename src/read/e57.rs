@@ -11,7 +11,7 @@ use std::sync::Arc;
 
 use crossbeam::channel::{bounded, Receiver, Sender};
 
-use super::PointSource;
+use super::{Input, PointSource};
 use crate::cloud::PointChunk;
 use crate::error::{Error, Result};
 use crate::geom::Point3;
@@ -74,9 +74,56 @@ fn e57_error(path: &Path, at: Option<String>, e: e57::Error) -> Error {
 
 /// Opens an E57 file and starts decoding its scans on a background thread.
 pub fn open_e57_points(path: &Path) -> Result<E57Points> {
-    let reader = e57::E57Reader::from_file(path).map_err(|e| e57_error(path, None, e))?;
+    let input = Input::open(path)?;
+    input.expect_magic(b"ASTM-E57", "E57")?;
+    open_e57_input(input)
+}
+
+/// Fewest bits one record of `pc` takes in the file (0 when every field is constant).
+fn record_bits(pc: &e57::PointCloud) -> u64 {
+    use e57::RecordDataType as T;
+    let int_bits = |min: i64, max: i64| {
+        let span = (max as i128 - min as i128).max(0) as u128;
+        u64::from(128 - span.leading_zeros())
+    };
+    pc.prototype
+        .iter()
+        .map(|r| match r.data_type {
+            T::Single { .. } => 32,
+            T::Double { .. } => 64,
+            T::ScaledInteger { min, max, .. } | T::Integer { min, max } => int_bits(min, max),
+        })
+        .sum()
+}
+
+/// Starts decoding the scans of an opened E57 file (it must be a regular file: E57 is read by
+/// seeking); record counts the file is too short to hold are refused first.
+pub fn open_e57_input(input: Input) -> Result<E57Points> {
+    let path = input.path.clone();
+    let len = input.len;
+    let file = input.seekable("E57")?;
+    let reader = e57::E57Reader::new(std::io::BufReader::new(file))
+        .map_err(|e| e57_error(&path, None, e))?;
+    let path = path.as_path();
     let clouds = reader.pointclouds();
-    let total = clouds.iter().map(|pc| pc.records).sum();
+    let mut total = 0u64;
+    for (i, pc) in clouds.iter().enumerate() {
+        let bits = record_bits(pc);
+        let room = len.unwrap_or(u64::MAX).saturating_mul(8) / bits.max(1);
+        // Constant fields take no bits; such a scan still cannot outnumber the file's bits.
+        if pc.records > room {
+            return Err(Error::input(
+                path,
+                Some(format!("scan {i}")),
+                format!(
+                    "claims {} records of {bits} bits but the file is only {} bytes",
+                    pc.records,
+                    len.unwrap_or(0)
+                ),
+            ));
+        }
+        total = total.saturating_add(pc.records);
+    }
     // Colours only make sense when every point can carry one.
     let colors = !clouds.is_empty() && clouds.iter().all(|pc| pc.has_color());
     let (tx, chunks) = bounded(2);
@@ -382,6 +429,56 @@ mod tests {
         let b5 = out.positions[80 + 5];
         let want = Point3::new(2.0 * 0.5f64.cos(), 2.0 * 0.5f64.sin(), 0.0);
         assert!((b5 - want).norm() < 1e-9, "{b5}");
+    }
+
+    /// CRC-32C (Castagnoli), as E57 pages carry it.
+    fn crc32c(data: &[u8]) -> u32 {
+        let mut crc = !0u32;
+        for &b in data {
+            crc ^= u32::from(b);
+            for _ in 0..8 {
+                crc = if crc & 1 == 1 {
+                    (crc >> 1) ^ 0x82F6_3B78
+                } else {
+                    crc >> 1
+                };
+            }
+        }
+        !crc
+    }
+
+    #[test]
+    fn a_record_count_the_file_cannot_hold_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("claim.e57");
+        let mut w = e57::E57Writer::from_file(&p, "g").unwrap();
+        let proto = vec![
+            e57::Record::CARTESIAN_X_F64,
+            e57::Record::CARTESIAN_Y_F64,
+            e57::Record::CARTESIAN_Z_F64,
+        ];
+        let mut pc = w.add_pointcloud("s", proto).unwrap();
+        for i in 0..10_000 {
+            let v = e57::RecordValue::Double(i as f64);
+            pc.add_point(vec![v.clone(), v.clone(), v]).unwrap();
+        }
+        pc.finalize().unwrap();
+        w.finalize().unwrap();
+        // Same-length edit of the XML record count, then the page's CRC (big-endian) redone.
+        let mut b = std::fs::read(&p).unwrap();
+        let needle = b"recordCount=\"10000\"";
+        let at = b.windows(needle.len()).position(|w| w == needle).unwrap() + 13;
+        b[at..at + 5].copy_from_slice(b"99999");
+        let page = at / 1024 * 1024;
+        let crc = crc32c(&b[page..page + 1020]);
+        b[page + 1020..page + 1024].copy_from_slice(&crc.to_be_bytes());
+        std::fs::write(&p, &b).unwrap();
+        let e = open_e57_points(&p).unwrap_err().to_string();
+        let want = format!(
+            "claim.e57: scan 0: claims 99999 records of 192 bits but the file is only {} bytes",
+            b.len()
+        );
+        assert!(e.contains(&want), "{e}");
     }
 
     #[test]
