@@ -31,6 +31,7 @@ pub mod register;
 pub mod repair;
 pub mod report;
 pub mod segment;
+pub mod spatial;
 pub mod synth;
 pub mod write;
 

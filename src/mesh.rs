@@ -94,6 +94,62 @@ impl Mesh {
         out
     }
 
+    /// Every group's [`Mesh::group_mesh`], in group order, in one pass over the faces (a call
+    /// per group would rescan all faces for each group).
+    pub fn split_groups(&self) -> Vec<Mesh> {
+        let ng = self.groups.len();
+        // Faces bucketed by group, each bucket in face order (counting sort).
+        let mut start = vec![0usize; ng + 1];
+        for f in &self.faces {
+            if let Some(c) = start.get_mut(f.group as usize + 1) {
+                *c += 1;
+            }
+        }
+        for g in 0..ng {
+            start[g + 1] += start[g];
+        }
+        let mut fill = start.clone();
+        let mut by_group = vec![0usize; start[ng]];
+        for (fi, f) in self.faces.iter().enumerate() {
+            let g = f.group as usize;
+            if g < ng {
+                by_group[fill[g]] = fi;
+                fill[g] += 1;
+            }
+        }
+        // One vertex map shared by all groups; only the entries a group set are reset.
+        let mut map = vec![u32::MAX; self.positions.len()];
+        let mut out = Vec::with_capacity(ng);
+        for g in 0..ng {
+            let mut m = Mesh {
+                groups: vec![self.groups[g].clone()],
+                ..Mesh::default()
+            };
+            let mut used: Vec<u32> = Vec::new();
+            for &fi in &by_group[start[g]..start[g + 1]] {
+                let vertices = self.faces[fi]
+                    .vertices
+                    .iter()
+                    .map(|&i| {
+                        let slot = &mut map[i as usize];
+                        if *slot == u32::MAX {
+                            *slot = m.positions.len() as u32;
+                            m.positions.push(self.positions[i as usize]);
+                            used.push(i);
+                        }
+                        *slot
+                    })
+                    .collect();
+                m.faces.push(Face { vertices, group: 0 });
+            }
+            for i in used {
+                map[i as usize] = u32::MAX;
+            }
+            out.push(m);
+        }
+        out
+    }
+
     /// Splits the faces of a polygon into triangles (ear clipping in the face plane; fans for
     /// convex faces), keeping the group. Degenerate faces are kept as degenerate triangles.
     pub fn triangulated(&self) -> Mesh {
@@ -237,5 +293,44 @@ mod tests {
         for f in &t.faces {
             assert!(t.face_normal(f).unwrap().z > 0.99);
         }
+    }
+
+    #[test]
+    fn split_groups_equals_group_mesh_per_group() {
+        // Interleaved groups sharing vertices, an empty group and a face of no listed group.
+        let positions = (0..9)
+            .map(|i| Point3::new(i as f64, (i * i) as f64, 0.0))
+            .collect();
+        let face = |v: &[u32], group| Face {
+            vertices: v.to_vec(),
+            group,
+        };
+        let mesh = Mesh {
+            positions,
+            faces: vec![
+                face(&[0, 1, 2], 1),
+                face(&[2, 3, 4], 0),
+                face(&[4, 5, 0], 1),
+                face(&[6, 7, 8], 3),
+                face(&[8, 2, 5, 1], 0),
+                face(&[1, 2, 3], 7),
+            ],
+            groups: vec!["a".into(), "b".into(), "empty".into(), "d".into()],
+        };
+        let split = mesh.split_groups();
+        assert_eq!(split.len(), 4);
+        for (g, m) in split.iter().enumerate() {
+            let want = mesh.group_mesh(g as u32);
+            assert_eq!(m.groups, want.groups);
+            assert_eq!(m.positions, want.positions);
+            let fv = |m: &Mesh| {
+                m.faces
+                    .iter()
+                    .map(|f| (f.vertices.clone(), f.group))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(fv(m), fv(&want));
+        }
+        assert!(split[2].faces.is_empty());
     }
 }

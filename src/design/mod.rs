@@ -44,8 +44,9 @@ pub struct Design {
 impl Design {
     /// One element per group of a grouped mesh (OBJ `o`/`g`); faces of empty groups are dropped.
     pub fn from_mesh(mesh: &Mesh) -> Design {
-        let elements = (0..mesh.groups.len() as u32)
-            .map(|g| mesh.group_mesh(g))
+        let elements = mesh
+            .split_groups()
+            .into_iter()
             .zip(mesh.groups.iter())
             .filter(|(m, _)| !m.faces.is_empty())
             .map(|(m, name)| Element {

@@ -25,10 +25,17 @@
 //!
 //! Coplanar faces of different elements are never merged; flush faces of two elements give two
 //! surfaces. Overlapping coplanar same-direction faces of two elements both stay visible.
+//!
+//! Cost: nothing compares all pairs. Elements are found through a box tree over their bboxes,
+//! the triangles a section needs through a tree over each big solid's triangles (only those that
+//! can reach the plane's region), and coplanar or opposite clusters through a grid over normals.
+//! Every search returns exactly the candidates a full scan would accept, in the same order, so
+//! the polygon booleans see the same inputs in the same order and the output is unchanged.
 
 use super::{Design, Surface};
 use crate::geom::{Aabb, PlaneFrame, Point2, Point3, UnitVector3, Vector3};
 use crate::mesh::{triangulate_face, Mesh};
+use crate::spatial::{max_dot, min_dot, BoxTree};
 use geo::algorithm::bool_ops::FillRule;
 use geo::{Area, BooleanOps, Centroid, Coord, LineString, MultiPolygon, Polygon};
 use serde::Serialize;
@@ -101,12 +108,23 @@ pub fn element_summary(design: &Design) -> Vec<ElementSummary> {
         .collect()
 }
 
+/// Below this many faces (triangles for a closed solid, polygons for an open one) a solid is
+/// scanned whole: building and walking a tree costs more than testing a few faces.
+const TREE_MIN_FACES: usize = 32;
+
+/// A face is skipped by a tree search only when its box misses the searched region by more than
+/// this, m: far above the rounding of the projections (about 1e-12 m at 1 km from the origin),
+/// so a skipped face is one the full scan would have rejected too.
+const SKIP_MARGIN: f64 = 1e-6;
+
 /// An element's geometry in local (origin-shifted) coordinates.
 struct Solid {
     polys: Vec<Vec<Point3<f64>>>,
     tris: Vec<[Point3<f64>; 3]>,
     bbox: Aabb,
     closed: bool,
+    /// Over `tris` (closed solids) or `polys` (open ones), when there are many.
+    faces_tree: Option<BoxTree>,
 }
 
 /// Faces of one element sharing a plane.
@@ -143,13 +161,14 @@ pub fn visible_surfaces(design: &Design, opts: &SurfaceOptions) -> Vec<Surface> 
         .iter()
         .map(|e| solid_of(&e.mesh, &origin))
         .collect();
+    let tree = BoxTree::new(solids.iter().map(|s| s.bbox).collect());
     let mut out = Vec::new();
     for (ei, solid) in solids.iter().enumerate() {
         let mut regions = plane_regions(solid, opts);
         cancel_internal_faces(&mut regions, opts);
         let mut surfaces = Vec::new();
         for reg in &regions {
-            let visible = open_tiny(&subtract_hidden(reg, ei, &solids, opts));
+            let visible = open_tiny(&subtract_hidden(reg, ei, &solids, &tree, opts));
             for poly in visible.0 {
                 if let Some(s) = build_surface(&poly, reg, ei, &origin, opts) {
                     surfaces.push(s);
@@ -204,11 +223,23 @@ fn solid_of(mesh: &Mesh, origin: &Vector3<f64>) -> Solid {
         polys.push(pts);
     }
     let closed = is_closed(&polys);
+    let faces_tree = if closed && tris.len() >= TREE_MIN_FACES {
+        Some(BoxTree::new(
+            tris.iter().map(|t| Aabb::from_points(t.iter())).collect(),
+        ))
+    } else if !closed && polys.len() >= TREE_MIN_FACES {
+        Some(BoxTree::new(
+            polys.iter().map(|p| Aabb::from_points(p.iter())).collect(),
+        ))
+    } else {
+        None
+    };
     Solid {
         polys,
         tris,
         bbox,
         closed,
+        faces_tree,
     }
 }
 
@@ -333,22 +364,34 @@ fn cluster_faces(solid: &Solid, opts: &SurfaceOptions) -> Vec<Cluster> {
         faces: Vec<usize>,
     }
     let mut clusters: Vec<Seed> = Vec::new();
+    let mut grid = NormalGrid::new(cos_tol);
     for (i, n, a, c) in faces {
-        let hit = clusters.iter_mut().find(|cl| {
+        let fits = |cl: &Seed| {
             cl.normal.dot(&n) >= cos_tol
                 && (cl.normal.dot(&c.coords) - cl.offset).abs() <= opts.coplanar_dist
-        });
+        };
+        // The first fitting cluster in creation order, as a scan of all clusters would find.
+        let hit = match &grid {
+            Some(g) => g.near(&n).filter(|&k| fits(&clusters[k])).min(),
+            None => clusters.iter().position(fits),
+        };
         match hit {
-            Some(cl) => {
+            Some(k) => {
+                let cl = &mut clusters[k];
                 cl.nsum += n * a;
                 cl.faces.push(i);
             }
-            None => clusters.push(Seed {
-                normal: n,
-                offset: n.dot(&c.coords),
-                nsum: n * a,
-                faces: vec![i],
-            }),
+            None => {
+                if let Some(g) = &mut grid {
+                    g.insert(&n, clusters.len());
+                }
+                clusters.push(Seed {
+                    normal: n,
+                    offset: n.dot(&c.coords),
+                    nsum: n * a,
+                    faces: vec![i],
+                });
+            }
         }
     }
     clusters
@@ -381,21 +424,86 @@ fn cluster_faces(solid: &Solid, opts: &SurfaceOptions) -> Vec<Cluster> {
 /// Opposite coplanar clusters of one element are internal faces where they overlap.
 fn cancel_internal_faces(regions: &mut [PlaneRegion], opts: &SurfaceOptions) {
     let cos_tol = opts.coplanar_angle_deg.to_radians().cos();
-    for a in 0..regions.len() {
-        for b in a + 1..regions.len() {
-            let (ra, rb) = (&regions[a], &regions[b]);
-            let opposite = ra.frame.normal.dot(&rb.frame.normal) <= -cos_tol
-                && (ra.offset + rb.offset).abs() <= opts.coplanar_dist;
-            if !opposite || !ra.bbox.inflated(opts.coplanar_dist).intersects(&rb.bbox) {
-                continue;
+    let facing = |ra: &PlaneRegion, rb: &PlaneRegion| {
+        let opposite = ra.frame.normal.dot(&rb.frame.normal) <= -cos_tol
+            && (ra.offset + rb.offset).abs() <= opts.coplanar_dist;
+        opposite && ra.bbox.inflated(opts.coplanar_dist).intersects(&rb.bbox)
+    };
+    // The pairs depend on normals, offsets and boxes only, which the differences leave alone,
+    // so they are found first and then cut in the (a, b) order of the nested scan.
+    let mut pairs: Vec<(usize, usize)> = Vec::new();
+    match NormalGrid::new(cos_tol) {
+        Some(mut g) => {
+            for (k, r) in regions.iter().enumerate() {
+                g.insert(&r.frame.normal, k);
             }
-            let b_in_a = reframe(&rb.region, &rb.frame, &ra.frame);
-            let a_in_b = reframe(&ra.region, &ra.frame, &rb.frame);
-            let new_a = ra.region.difference(&b_in_a);
-            let new_b = rb.region.difference(&a_in_b);
-            regions[a].region = new_a;
-            regions[b].region = new_b;
+            for (a, ra) in regions.iter().enumerate() {
+                let flipped = -ra.frame.normal.into_inner();
+                pairs.extend(
+                    g.near(&flipped)
+                        .filter(|&b| b > a && facing(ra, &regions[b]))
+                        .map(|b| (a, b)),
+                );
+            }
+            pairs.sort_unstable();
         }
+        None => {
+            for a in 0..regions.len() {
+                for b in a + 1..regions.len() {
+                    if facing(&regions[a], &regions[b]) {
+                        pairs.push((a, b));
+                    }
+                }
+            }
+        }
+    }
+    for (a, b) in pairs {
+        let (ra, rb) = (&regions[a], &regions[b]);
+        let b_in_a = reframe(&rb.region, &rb.frame, &ra.frame);
+        let a_in_b = reframe(&ra.region, &ra.frame, &rb.frame);
+        let new_a = ra.region.difference(&b_in_a);
+        let new_b = rb.region.difference(&a_in_b);
+        regions[a].region = new_a;
+        regions[b].region = new_b;
+    }
+}
+
+/// Unit normals bucketed on a grid whose cells are as wide as the chord of the coplanar angle:
+/// every normal within that angle of a query lies in the 27 cells around the query's cell.
+struct NormalGrid {
+    cell: f64,
+    cells: HashMap<[i64; 3], Vec<usize>>,
+}
+
+impl NormalGrid {
+    /// `None` when the tolerance gives no usable cell (NaN): callers then scan everything.
+    fn new(cos_tol: f64) -> Option<NormalGrid> {
+        // |a - b|² = 2 - 2 a·b for unit vectors; the 1 % and 1e-6 cover unit-length and dot
+        // rounding (a dot that rounds to 1 still allows |a - b| ~ 1e-8).
+        let chord = (2.0 - 2.0 * cos_tol).max(0.0).sqrt();
+        let cell = chord * 1.01 + 1e-6;
+        cell.is_finite().then(|| NormalGrid {
+            cell,
+            cells: HashMap::new(),
+        })
+    }
+
+    fn key(&self, n: &Vector3<f64>) -> [i64; 3] {
+        [0, 1, 2].map(|a| (n[a] / self.cell).floor() as i64)
+    }
+
+    fn insert(&mut self, n: &Vector3<f64>, id: usize) {
+        let k = self.key(n);
+        self.cells.entry(k).or_default().push(id);
+    }
+
+    /// Ids of the normals in the 27 cells around `n` (a superset of those within the angle).
+    fn near<'a>(&'a self, n: &Vector3<f64>) -> impl Iterator<Item = usize> + 'a {
+        let k = self.key(n);
+        (0..27).flat_map(move |d: i64| {
+            let c = [k[0] + d % 3 - 1, k[1] + (d / 3) % 3 - 1, k[2] + d / 9 - 1];
+            self.cells.get(&c).into_iter().flatten().copied()
+        })
     }
 }
 
@@ -417,21 +525,20 @@ fn reframe(mp: &MultiPolygon<f64>, from: &PlaneFrame, to: &PlaneFrame) -> MultiP
     )
 }
 
+/// `tree` indexes the solids' bboxes; the solids reaching the region are cut in index order.
 fn subtract_hidden(
     reg: &PlaneRegion,
     own: usize,
     solids: &[Solid],
+    tree: &BoxTree,
     opts: &SurfaceOptions,
 ) -> MultiPolygon<f64> {
     let reach = reg.bbox.inflated(2.0 * opts.hide_eps + opts.coplanar_dist);
     let rect = region_rect(&reg.region, 0.01);
     let mut visible = reg.region.clone();
-    for (j, other) in solids.iter().enumerate() {
-        if j == own
-            || other.bbox.is_empty()
-            || !other.bbox.intersects(&reach)
-            || visible.0.is_empty()
-        {
+    for j in tree.overlapping(&reach) {
+        let Some(other) = solids.get(j) else { continue };
+        if j == own || other.bbox.is_empty() || visible.0.is_empty() {
             continue;
         }
         let hidden = if other.closed {
@@ -526,7 +633,25 @@ fn section(solid: &Solid, reg: &PlaneRegion, eps: f64, rect: Rect) -> MultiPolyg
     let n = reg.frame.normal;
     let off = reg.offset + eps;
     let mut polys = Vec::new();
-    for t in &solid.tris {
+    let candidates: Vec<usize> = match &solid.faces_tree {
+        Some(tree) => {
+            let f = &reg.frame;
+            let (nv, uv, vv) = (n.into_inner(), f.u.into_inner(), f.v.into_inner());
+            let (nn, uu, vvv) = ([nv.x, nv.y, nv.z], [uv.x, uv.y, uv.z], [vv.x, vv.y, vv.z]);
+            let (u0, v0) = (uv.dot(&f.origin.coords), vv.dot(&f.origin.coords));
+            // A triangle wholly behind the plane, or whose projection is wholly off one side
+            // of `rect`, gives nothing below: skip the boxes that are.
+            tree.query(|b| {
+                max_dot(b, &nn) >= off - SKIP_MARGIN
+                    && max_dot(b, &uu) - u0 >= rect[0] - SKIP_MARGIN
+                    && min_dot(b, &uu) - u0 <= rect[2] + SKIP_MARGIN
+                    && max_dot(b, &vvv) - v0 >= rect[1] - SKIP_MARGIN
+                    && min_dot(b, &vvv) - v0 <= rect[3] + SKIP_MARGIN
+            })
+        }
+        None => (0..solid.tris.len()).collect(),
+    };
+    for t in candidates.iter().filter_map(|&i| solid.tris.get(i)) {
         let d = t.map(|p| n.dot(&p.coords) - off);
         if d.iter().all(|&x| x < 0.0) {
             continue;
@@ -624,9 +749,20 @@ fn clip_rect(poly: &[[f64; 2]], r: Rect) -> Vec<[f64; 2]> {
 fn contact_faces(solid: &Solid, reg: &PlaneRegion, opts: &SurfaceOptions) -> MultiPolygon<f64> {
     let n = reg.frame.normal;
     let tol = opts.hide_eps + opts.coplanar_dist;
-    let polys: Vec<Polygon<f64>> = solid
-        .polys
+    let candidates: Vec<usize> = match &solid.faces_tree {
+        Some(tree) => {
+            let nn = [n.x, n.y, n.z];
+            // Only faces whose box meets the slab within `tol` of the plane can qualify.
+            tree.query(|b| {
+                min_dot(b, &nn) <= reg.offset + tol + SKIP_MARGIN
+                    && max_dot(b, &nn) >= reg.offset - tol - SKIP_MARGIN
+            })
+        }
+        None => (0..solid.polys.len()).collect(),
+    };
+    let polys: Vec<Polygon<f64>> = candidates
         .iter()
+        .filter_map(|&i| solid.polys.get(i))
         .filter(|p| {
             let fn_ = crate::geom::newell_normal(p);
             fn_.dot(&n) < 0.0

@@ -16,6 +16,7 @@ use super::{Design, Surface, Zone, ZoneKind};
 use crate::error::{Error, Result};
 use crate::geom::{Aabb, Point3, Vector3};
 use crate::mesh::{triangulate_face, Mesh};
+use crate::spatial::BoxTree;
 use geo::{Contains, Coord, InteriorPoint, LineString, Polygon};
 use std::collections::{HashMap, VecDeque};
 use std::path::Path;
@@ -36,20 +37,19 @@ pub struct ZoneRead {
 /// ignored with a warning. Fails when no group is a zone.
 pub fn zones_from_mesh(mesh: &Mesh, path: &Path) -> Result<ZoneRead> {
     let mut out = ZoneRead::default();
-    for (g, name) in mesh.groups.iter().enumerate() {
+    for (name, m) in mesh.groups.iter().zip(mesh.split_groups()) {
         let kind = if name.starts_with("z_ext") {
             ZoneKind::Exterior
         } else if name.starts_with("z_in") {
             ZoneKind::Interior
         } else {
-            if mesh.faces.iter().any(|f| f.group as usize == g) {
+            if !m.faces.is_empty() {
                 out.warnings.push(format!(
                     "group '{name}' is not a zone (names start with z_ext or z_in); ignored"
                 ));
             }
             continue;
         };
-        let m = mesh.group_mesh(g as u32);
         if m.faces.is_empty() {
             out.warnings
                 .push(format!("zone '{name}' has no faces; ignored"));
@@ -273,6 +273,8 @@ fn closest_on_triangle(p: &Point3<f64>, t: &[Point3<f64>; 3]) -> Point3<f64> {
 struct MeshZones {
     origin: Vector3<f64>,
     meshes: Vec<(ZoneKind, TriMesh)>,
+    /// The meshes' bboxes, so a point tests only the rooms whose box holds it.
+    tree: BoxTree,
 }
 
 impl MeshZones {
@@ -303,16 +305,28 @@ impl MeshZones {
                         }),
                 )
             })
-            .collect();
-        MeshZones { origin, meshes }
+            .collect::<Vec<_>>();
+        let tree = BoxTree::new(meshes.iter().map(|(_, m)| m.bbox).collect());
+        MeshZones {
+            origin,
+            meshes,
+            tree,
+        }
     }
 
     fn classify(&self, p: &Point3<f64>, _n: &Vector3<f64>) -> Option<usize> {
         let q = p - self.origin;
+        // `contains` is false outside a mesh's bbox, so the first room holding the point is the
+        // first (lowest index) among those whose box holds it.
         let room = self
-            .meshes
-            .iter()
-            .position(|(k, m)| *k == ZoneKind::Interior && m.contains(&q));
+            .tree
+            .overlapping(&Aabb { min: q, max: q })
+            .into_iter()
+            .find(|&i| {
+                self.meshes
+                    .get(i)
+                    .is_some_and(|(k, m)| *k == ZoneKind::Interior && m.contains(&q))
+            });
         room.or_else(|| {
             self.meshes.iter().position(|(k, m)| {
                 *k == ZoneKind::Exterior
@@ -385,7 +399,13 @@ pub struct DerivedZones {
     labels: Vec<i32>,
     /// Each element's filled solid (bbox, k-DOP half-spaces `d·p <= off`), for exact tests.
     fills: Vec<Fill>,
+    /// The fills' bboxes grown by [`FILL_SLACK`], so a point finds the fills it may be in.
+    fill_tree: BoxTree,
 }
+
+/// Rounding slack of the exact fill test, m: a point may lie this far outside an element's bbox,
+/// but must lie this far inside every k-DOP plane (a point on a face is not in the fill).
+const FILL_SLACK: f64 = 1e-6;
 
 impl DerivedZones {
     fn idx(&self, i: usize, j: usize, k: usize) -> usize {
@@ -422,9 +442,13 @@ impl DerivedZones {
     }
 
     fn in_fill(&self, p: &Point3<f64>) -> bool {
-        self.fills.iter().any(|(b, planes)| {
-            b.inflated(1e-6).contains(p)
-                && planes.iter().all(|(d, off)| d.dot(&p.coords) < off - 1e-6)
+        let at = Aabb { min: *p, max: *p };
+        self.fill_tree.overlapping(&at).into_iter().any(|i| {
+            self.fills.get(i).is_some_and(|(_, planes)| {
+                planes
+                    .iter()
+                    .all(|(d, off)| d.dot(&p.coords) < off - FILL_SLACK)
+            })
         })
     }
 
@@ -503,6 +527,7 @@ pub fn derive_zones(design: &Design, opts: &DeriveOptions) -> DerivedZones {
             cells: Vec::new(),
             labels: Vec::new(),
             fills: Vec::new(),
+            fill_tree: BoxTree::new(Vec::new()),
         };
     }
     let size = bbox.size();
@@ -512,6 +537,12 @@ pub fn derive_zones(design: &Design, opts: &DeriveOptions) -> DerivedZones {
     let origin = bbox.min - Vector3::repeat(pad);
     let n = [0, 1, 2].map(|a| ((size[a] + 2.0 * pad) / h).ceil() as usize + 1);
     let total = n[0] * n[1] * n[2];
+    let fills: Vec<Fill> = design
+        .elements
+        .iter()
+        .map(|e| (e.bbox(), kdop_planes(&e.mesh)))
+        .collect();
+    let fill_tree = BoxTree::new(fills.iter().map(|(b, _)| b.inflated(FILL_SLACK)).collect());
     let mut g = DerivedZones {
         zones: vec![ext],
         origin,
@@ -519,11 +550,8 @@ pub fn derive_zones(design: &Design, opts: &DeriveOptions) -> DerivedZones {
         n,
         cells: vec![EMPTY; total],
         labels: vec![UNLABELED; total],
-        fills: design
-            .elements
-            .iter()
-            .map(|e| (e.bbox(), kdop_planes(&e.mesh)))
-            .collect(),
+        fills,
+        fill_tree,
     };
     for e in &design.elements {
         rasterise_kdop(&mut g, &e.mesh);
