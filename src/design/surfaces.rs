@@ -341,6 +341,16 @@ fn ring_signed_area(r: &[Coord<f64>]) -> f64 {
 }
 
 fn cluster_faces(solid: &Solid, opts: &SurfaceOptions) -> Vec<Cluster> {
+    let cos_tol = opts.coplanar_angle_deg.to_radians().cos();
+    cluster_faces_by(solid, opts, NormalGrid::new(cos_tol))
+}
+
+/// [`cluster_faces`] with the cluster search through `grid`, or a scan of all clusters.
+fn cluster_faces_by(
+    solid: &Solid,
+    opts: &SurfaceOptions,
+    mut grid: Option<NormalGrid>,
+) -> Vec<Cluster> {
     let mut faces: Vec<(usize, Vector3<f64>, f64, Point3<f64>)> = solid
         .polys
         .iter()
@@ -364,7 +374,6 @@ fn cluster_faces(solid: &Solid, opts: &SurfaceOptions) -> Vec<Cluster> {
         faces: Vec<usize>,
     }
     let mut clusters: Vec<Seed> = Vec::new();
-    let mut grid = NormalGrid::new(cos_tol);
     for (i, n, a, c) in faces {
         let fits = |cl: &Seed| {
             cl.normal.dot(&n) >= cos_tol
@@ -424,15 +433,35 @@ fn cluster_faces(solid: &Solid, opts: &SurfaceOptions) -> Vec<Cluster> {
 /// Opposite coplanar clusters of one element are internal faces where they overlap.
 fn cancel_internal_faces(regions: &mut [PlaneRegion], opts: &SurfaceOptions) {
     let cos_tol = opts.coplanar_angle_deg.to_radians().cos();
+    // The pairs depend on normals, offsets and boxes only, which the differences leave alone,
+    // so they are found first and then cut in the (a, b) order of the nested scan.
+    let pairs = facing_pairs(regions, opts, NormalGrid::new(cos_tol));
+    for (a, b) in pairs {
+        let (ra, rb) = (&regions[a], &regions[b]);
+        let b_in_a = reframe(&rb.region, &rb.frame, &ra.frame);
+        let a_in_b = reframe(&ra.region, &ra.frame, &rb.frame);
+        let new_a = ra.region.difference(&b_in_a);
+        let new_b = rb.region.difference(&a_in_b);
+        regions[a].region = new_a;
+        regions[b].region = new_b;
+    }
+}
+
+/// Pairs `a < b` of opposite coplanar overlapping regions, in lexicographic order; candidates
+/// come from `grid`, or from a scan of all pairs.
+fn facing_pairs(
+    regions: &[PlaneRegion],
+    opts: &SurfaceOptions,
+    grid: Option<NormalGrid>,
+) -> Vec<(usize, usize)> {
+    let cos_tol = opts.coplanar_angle_deg.to_radians().cos();
     let facing = |ra: &PlaneRegion, rb: &PlaneRegion| {
         let opposite = ra.frame.normal.dot(&rb.frame.normal) <= -cos_tol
             && (ra.offset + rb.offset).abs() <= opts.coplanar_dist;
         opposite && ra.bbox.inflated(opts.coplanar_dist).intersects(&rb.bbox)
     };
-    // The pairs depend on normals, offsets and boxes only, which the differences leave alone,
-    // so they are found first and then cut in the (a, b) order of the nested scan.
     let mut pairs: Vec<(usize, usize)> = Vec::new();
-    match NormalGrid::new(cos_tol) {
+    match grid {
         Some(mut g) => {
             for (k, r) in regions.iter().enumerate() {
                 g.insert(&r.frame.normal, k);
@@ -457,15 +486,7 @@ fn cancel_internal_faces(regions: &mut [PlaneRegion], opts: &SurfaceOptions) {
             }
         }
     }
-    for (a, b) in pairs {
-        let (ra, rb) = (&regions[a], &regions[b]);
-        let b_in_a = reframe(&rb.region, &rb.frame, &ra.frame);
-        let a_in_b = reframe(&ra.region, &ra.frame, &rb.frame);
-        let new_a = ra.region.difference(&b_in_a);
-        let new_b = rb.region.difference(&a_in_b);
-        regions[a].region = new_a;
-        regions[b].region = new_b;
-    }
+    pairs
 }
 
 /// Unit normals bucketed on a grid whose cells are as wide as the chord of the coplanar angle:
@@ -1307,6 +1328,98 @@ pub(crate) mod tests {
             .count();
         assert_eq!(floors, 4 * 36);
         assert!(dt < 10.0, "{dt} s (debug build)");
+    }
+
+    /// A random solid of small triangles on a few planes (and their opposites), with normals
+    /// and offsets jittered around the coplanar tolerances so that every grouping case occurs.
+    fn jittered_faces(seed: u64, n: usize) -> Mesh {
+        let mut state = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let mut rnd = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let bases = [
+            Vector3::new(0.0, 0.0, 1.0),
+            Vector3::new(0.0, 0.0, -1.0),
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(-0.6, 0.8, 0.0),
+            Vector3::new(0.6, -0.8, 0.0),
+        ];
+        let mut m = Mesh {
+            groups: vec!["j".into()],
+            ..Mesh::default()
+        };
+        for _ in 0..n {
+            let b = bases[(rnd() * bases.len() as f64) as usize % bases.len()];
+            // Up to about 0.8° off the base normal, up to 0.8 mm off one of three offsets.
+            let jitter = Vector3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 0.028;
+            let nrm = (b + jitter).normalize();
+            let off = [0.0, 0.2, 3.0][(rnd() * 3.0) as usize % 3] * b.z.signum().max(0.0)
+                + (rnd() - 0.5) * 0.0016;
+            let [u, v] =
+                crate::geom::surface_axes(&UnitVector3::new_normalize(nrm)).map(|a| a.into_inner());
+            let c = nrm * off + u * (rnd() * 4.0 - 2.0) + v * (rnd() * 4.0 - 2.0);
+            let s = 0.05 + rnd() * 0.5;
+            let mut tri = [c, c + u * s, c + v * s];
+            if u.cross(&v).dot(&nrm) < 0.0 {
+                tri.swap(1, 2);
+            }
+            let base = m.positions.len() as u32;
+            m.positions.extend(tri.iter().map(|p| Point3::from(*p)));
+            m.faces.push(Face {
+                vertices: vec![base, base + 1, base + 2],
+                group: 0,
+            });
+        }
+        m
+    }
+
+    #[test]
+    fn grid_searches_equal_full_scans() {
+        for angle in [0.0, 0.5, 2.0, 90.0, 180.0] {
+            let opts = SurfaceOptions {
+                coplanar_angle_deg: angle,
+                ..SurfaceOptions::default()
+            };
+            let cos_tol = angle.to_radians().cos();
+            for seed in 0..40 {
+                let solid = solid_of(&jittered_faces(seed, 80), &Vector3::zeros());
+                let fast = cluster_faces_by(&solid, &opts, NormalGrid::new(cos_tol));
+                let slow = cluster_faces_by(&solid, &opts, None);
+                let key = |c: &[Cluster]| {
+                    c.iter()
+                        .map(|c| {
+                            (
+                                c.faces.clone(),
+                                c.normal.map(f64::to_bits),
+                                c.offset.to_bits(),
+                            )
+                        })
+                        .collect::<Vec<_>>()
+                };
+                assert_eq!(key(&fast), key(&slow), "angle {angle} seed {seed}");
+                let regions = plane_regions(&solid, &opts);
+                let fast = facing_pairs(&regions, &opts, NormalGrid::new(cos_tol));
+                let slow = facing_pairs(&regions, &opts, None);
+                assert_eq!(fast, slow, "angle {angle} seed {seed}");
+            }
+        }
+    }
+
+    #[test]
+    fn jittered_faces_exercise_both_outcomes() {
+        // The test above is only meaningful when faces both join and miss clusters.
+        let opts = SurfaceOptions::default();
+        let solid = solid_of(&jittered_faces(3, 200), &Vector3::zeros());
+        let clusters = cluster_faces(&solid, &opts);
+        assert!(clusters.iter().any(|c| c.faces.len() > 1));
+        assert!(clusters.len() > 15, "{}", clusters.len());
+        let regions = plane_regions(&solid, &opts);
+        assert!(!facing_pairs(&regions, &opts, None).is_empty());
     }
 
     #[test]
