@@ -1,6 +1,6 @@
 //! The short fuzzing pass CI runs: every reader over every committed fuzz corpus file
-//! (`fixtures/fuzz/corpus/<target>/`) and over deterministic mutations of each (byte flips,
-//! truncations, insertions, repeats). Each run must end in `Ok` or `Err`, never a panic, and
+//! (`fixtures/fuzz/corpus/<target>/`) and over a few hundred deterministic mutations of them
+//! (byte flips, truncations, insertions, repeats, big counts). Each run must end in `Ok` or `Err`, never a panic, and
 //! the whole pass must stay within a few seconds. The long runs are `cargo fuzz` (see
 //! `fixtures/fuzz/README.md`); this keeps what they found from coming back.
 
@@ -14,8 +14,8 @@ use plumb::read::{self, PointSource, Scan};
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 
-/// Mutations tried per corpus file.
-const MUTATIONS: usize = 12;
+/// Mutations tried per target, spread over its corpus files in turn.
+const MUTATIONS: usize = 48;
 
 fn drain(mut src: Box<dyn PointSource>) {
     let mut out = PointChunk::default();
@@ -143,38 +143,41 @@ fn every_reader_survives_the_corpus_and_its_mutations() {
             .collect();
         files.sort();
         assert!(!files.is_empty(), "{}: empty corpus", dir.display());
-        for (k, f) in files.iter().enumerate() {
-            let data = std::fs::read(f).unwrap();
+        let corpus: Vec<Vec<u8>> = files.iter().map(|f| std::fs::read(f).unwrap()).collect();
+        let mut rng = SmallRng::seed_from_u64(0x5eed);
+        // Every file as it is (m = 0), then the mutations, file after file.
+        let inputs = (0..corpus.len())
+            .map(|k| (k, 0, corpus[k].clone()))
+            .chain((0..MUTATIONS).map(|m| {
+                let k = m % corpus.len();
+                (k, m + 1, mutate(&corpus[k], &mut rng))
+            }))
+            .collect::<Vec<_>>();
+        for (k, m, input) in inputs {
             assert!(
-                data.len() < 1 << 20,
-                "{}: corpus files stay under 1 MiB",
-                f.display()
+                corpus[k].len() < 1 << 20,
+                "{}: over 1 MiB",
+                files[k].display()
             );
-            let mut rng = SmallRng::seed_from_u64(k as u64 ^ 0x5eed);
-            let inputs = std::iter::once(data.clone())
-                .chain((0..MUTATIONS).map(|_| mutate(&data, &mut rng)));
-            for (m, input) in inputs.enumerate() {
-                let r = catch_unwind(AssertUnwindSafe(|| {
-                    read_as(&target, &input, scratch.path())
-                }));
-                if r.is_err() {
-                    let keep =
-                        std::env::temp_dir().join(format!("plumb-fuzz-panic-{target}-{k}-{m}"));
-                    let _ = std::fs::write(&keep, &input);
-                    panic!(
-                        "{target}: {} mutation {m} panicked; input kept at {}",
-                        f.display(),
-                        keep.display()
-                    );
-                }
-                runs += 1;
+            let r = catch_unwind(AssertUnwindSafe(|| {
+                read_as(&target, &input, scratch.path())
+            }));
+            if r.is_err() {
+                let keep = std::env::temp_dir().join(format!("plumb-fuzz-panic-{target}-{k}-{m}"));
+                let _ = std::fs::write(&keep, &input);
+                panic!(
+                    "{target}: {} mutation {m} panicked; input kept at {}",
+                    files[k].display(),
+                    keep.display()
+                );
             }
+            runs += 1;
         }
     }
     let took = start.elapsed();
     println!("{runs} reader runs in {took:?}");
     assert!(
-        took < Duration::from_secs(60),
+        took < Duration::from_secs(30),
         "the corpus pass took {took:?}"
     );
 }

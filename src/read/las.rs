@@ -78,6 +78,10 @@ pub fn open_las_input(input: Input) -> Result<LasPoints> {
     let consumed = counted.n;
     let (head, mut file) = counted.inner.into_inner();
     let offset = u64::from(raw.offset_to_point_data);
+    let vlrs = (
+        u64::from(raw.header_size),
+        raw.number_of_variable_length_records,
+    );
     let header = las::Header::from_raw(raw).map_err(|e| las_error(&path, e))?;
     let total = header.number_of_points();
     let buf = las::PointDataBuilder::new().for_header(&header).build();
@@ -93,6 +97,14 @@ pub fn open_las_input(input: Input) -> Result<LasPoints> {
             ));
         }
         check_laz_chunk_table(&path, &mut file, offset, len, total)?;
+        check_laz_items(
+            &path,
+            &mut file,
+            vlrs,
+            offset,
+            buf.record_len() as u64,
+            total,
+        )?;
         file.seek(SeekFrom::Start(0))
             .map_err(|e| Error::io(&path, e))?;
         let reader = open_laz(&path, file)?;
@@ -197,8 +209,9 @@ fn check_laz_chunk_table(
         return Err(truncated(path, total, 0));
     };
     let mut table = i64::from_le_bytes(b);
-    // -1 means the writer could not seek back; the table offset is then in the last 8 bytes.
-    if table == -1 {
+    // An offset not past the data start (-1 by convention) means the writer could not seek
+    // back; the table offset is then in the last 8 bytes, as the LAZ decoder reads it.
+    if table <= data_start as i64 {
         table = match len.checked_sub(8).map(&mut read_u64_at) {
             Some(Ok(b)) => i64::from_le_bytes(b),
             _ => -1,
@@ -225,6 +238,66 @@ fn check_laz_chunk_table(
             None,
             format!("the LAZ chunk table claims {chunks} chunks but the file is only {len} bytes"),
         ));
+    }
+    Ok(())
+}
+
+/// The laszip VLR (user "laszip encoded", record 22204) among the `count` VLRs after the header.
+fn laszip_vlr(path: &Path, file: &mut File, (start, count): (u64, u32)) -> Result<Option<Vec<u8>>> {
+    file.seek(SeekFrom::Start(start))
+        .map_err(|e| Error::io(path, e))?;
+    let mut r = BufReader::new(file);
+    for _ in 0..count {
+        // A VLR cut by the end of the file is left for the decoder to report.
+        let Ok(v) = las::raw::Vlr::read_from(&mut r, false) else {
+            return Ok(None);
+        };
+        let user = v.user_id.split(|&c| c == 0).next().unwrap_or_default();
+        if user == b"laszip encoded" && v.record_id == 22204 {
+            return Ok(Some(v.data));
+        }
+    }
+    Ok(None)
+}
+
+/// Checks what the LAZ decoder asserts or allocates for: its items must make up the header's
+/// point record (else it panics), and a variable-size chunk table must not claim more points
+/// or bytes than the file holds (it reserves for its biggest chunk).
+fn check_laz_items(
+    path: &Path,
+    file: &mut File,
+    vlrs: (u64, u32),
+    data_start: u64,
+    record_len: u64,
+    total: u64,
+) -> Result<()> {
+    let Some(data) = laszip_vlr(path, file, vlrs)? else {
+        return Ok(());
+    };
+    let bad = |what: String| Error::input(path, None, what);
+    let vlr = laz::LazVlr::read_from(data.as_slice())
+        .map_err(|e| bad(format!("unreadable laszip VLR: {e}")))?;
+    let per_point: u64 = vlr.items().iter().map(|i| u64::from(i.size())).sum();
+    if per_point != record_len {
+        return Err(bad(format!(
+            "the laszip VLR's items take {per_point} bytes a point, but the header's point records are {record_len} bytes"
+        )));
+    }
+    if !vlr.uses_variable_size_chunks() {
+        return Ok(());
+    }
+    file.seek(SeekFrom::Start(data_start))
+        .map_err(|e| Error::io(path, e))?;
+    let table = laz::laszip::ChunkTable::read_from(&mut *file, &vlr)
+        .map_err(|e| bad(format!("unreadable LAZ chunk table: {e}")))?;
+    let points = table
+        .as_ref()
+        .iter()
+        .fold(0u64, |n, c| n.saturating_add(c.point_count));
+    if points > total {
+        return Err(bad(format!(
+            "the LAZ chunk table holds {points} points, but the header says {total}"
+        )));
     }
     Ok(())
 }
