@@ -558,3 +558,20 @@ fn laz_chunk_table_claiming_billions_of_chunks_is_refused() {
     );
     assert_clean_error(&r, &p, "chunk table claims 2023071091 chunks");
 }
+
+#[test]
+fn laz_items_that_do_not_make_up_the_point_record_are_refused() {
+    // Found by the corpus pass (tests/fuzz_corpus.rs, las, a mutated record length): the LAZ
+    // decoder asserts that its items fill the header's point record, and panicked.
+    let d = tempfile::tempdir().unwrap();
+    let p = laz_with_chunk_count(d.path(), 1);
+    let mut b = fs::read(&p).unwrap();
+    // Point record length, u16 at byte 105: format 0 is 20 bytes; 21 claims one extra byte.
+    b[105..107].copy_from_slice(&21u16.to_le_bytes());
+    fs::write(&p, &b).unwrap();
+    let e = err_of(std::panic::catch_unwind(|| read::read_all_points(&p)).expect("no panic"));
+    assert!(
+        e.contains("chunks.laz: the laszip VLR's items take 20 bytes a point, but the header's point records are 21 bytes"),
+        "{e}"
+    );
+}
