@@ -575,3 +575,18 @@ fn laz_items_that_do_not_make_up_the_point_record_are_refused() {
         "{e}"
     );
 }
+
+#[test]
+fn corrupt_laz_point_bytes_are_errors_not_panics() {
+    // Found by fuzzing (las target): a mutation of laspy's plane.laz sample (BSD-2-Clause,
+    // fixtures/fuzz/corpus/LICENSE-laspy.txt) on which the LAZ arithmetic decoder fails its own
+    // assertion in the middle of the points. It must be an error naming the file.
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures/fuzz/corpus/las/regress-laz-decoder-assert.laz");
+    let r = std::panic::catch_unwind(|| read::read_all_points(&p)).expect("no panic");
+    let e = err_of(r);
+    assert!(
+        e.contains("regress-laz-decoder-assert.laz") && e.contains("corrupt LAZ point data"),
+        "{e}"
+    );
+}

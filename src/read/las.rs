@@ -302,6 +302,20 @@ fn check_laz_items(
     Ok(())
 }
 
+/// Decodes `want` LAZ points into `buf`; `None` when the decoder panicked. Its arithmetic
+/// decoder asserts on (and can divide by zero over) bytes no encoder writes, and a corrupt
+/// file must end in an error naming it, not in a crash. The reader is not used again after.
+fn decode_guarded(
+    reader: &mut las::Reader,
+    want: u64,
+    buf: &mut las::PointData,
+) -> Option<las::Result<u64>> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        reader.fill_points(want, buf)
+    }))
+    .ok()
+}
+
 /// Reads until `buf` is full or the stream ends; returns the bytes read.
 fn read_full(r: &mut dyn Read, buf: &mut [u8]) -> std::io::Result<usize> {
     let mut got = 0;
@@ -337,12 +351,22 @@ impl PointSource for LasPoints {
                 }
                 whole
             }
-            Source::Laz(reader) => match reader.fill_points(want, &mut self.buf) {
-                Ok(n) => n,
-                Err(las::Error::Io(e)) if e.kind() == std::io::ErrorKind::UnexpectedEof => {
+            Source::Laz(reader) => match decode_guarded(reader, want, &mut self.buf) {
+                None => {
+                    return Err(Error::input(
+                        &self.path,
+                        Some(format!("point {}", self.delivered)),
+                        format!(
+                            "corrupt LAZ point data (header says {} points): the decoder gave up",
+                            self.total
+                        ),
+                    ))
+                }
+                Some(Ok(n)) => n,
+                Some(Err(las::Error::Io(e))) if e.kind() == std::io::ErrorKind::UnexpectedEof => {
                     return Err(truncated(&self.path, self.total, self.delivered))
                 }
-                Err(e) => {
+                Some(Err(e)) => {
                     let what = format!(
                         "corrupt or truncated point data (header says {} points): {e}",
                         self.total
