@@ -590,3 +590,46 @@ fn corrupt_laz_point_bytes_are_errors_not_panics() {
         "{e}"
     );
 }
+
+#[test]
+fn laz_evlr_claiming_terabytes_is_refused() {
+    // Found by fuzzing (las target): a LAS 1.4 LAZ whose first EVLR claims 8.9 TB; the las
+    // crate sized a buffer by it and the process aborted.
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path().join("evlr.laz");
+    let mut b = las::Builder::from((1, 4));
+    b.point_format = las::point::Format::new(6).unwrap();
+    b.point_format.is_compressed = true;
+    b.evlrs.push(las::Vlr {
+        user_id: "plumb".into(),
+        record_id: 1,
+        description: "test".into(),
+        data: vec![7; 16],
+    });
+    let mut w = las::Writer::from_path(&p, b.into_header().unwrap()).unwrap();
+    for i in 0..50 {
+        w.write_point(las::Point {
+            x: i as f64,
+            return_number: 1,
+            number_of_returns: 1,
+            gps_time: Some(i as f64),
+            ..Default::default()
+        })
+        .unwrap();
+    }
+    w.close().unwrap();
+    drop(w);
+    let mut bytes = fs::read(&p).unwrap();
+    // LAS 1.4 header: start of first EVLR, u64 at byte 235; its length field 20 bytes in.
+    let at = u64::from_le_bytes(bytes[235..243].try_into().unwrap()) as usize;
+    bytes[at + 20..at + 28].copy_from_slice(&8_933_597_511_680u64.to_le_bytes());
+    fs::write(&p, &bytes).unwrap();
+    let r = check(
+        &design(d.path()),
+        &p,
+        &d.path().join("out"),
+        Duration::from_secs(60),
+        Some(1024),
+    );
+    assert_clean_error(&r, &p, "claims 8933597511680 bytes");
+}

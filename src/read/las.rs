@@ -82,6 +82,10 @@ pub fn open_las_input(input: Input) -> Result<LasPoints> {
         u64::from(raw.header_size),
         raw.number_of_variable_length_records,
     );
+    let evlr = raw
+        .evlr
+        .filter(|e| e.number_of_evlrs > 0)
+        .map(|e| e.start_of_first_evlr);
     let header = las::Header::from_raw(raw).map_err(|e| las_error(&path, e))?;
     let total = header.number_of_points();
     let buf = las::PointDataBuilder::new().for_header(&header).build();
@@ -105,6 +109,9 @@ pub fn open_las_input(input: Input) -> Result<LasPoints> {
             buf.record_len() as u64,
             total,
         )?;
+        if let Some(at) = evlr {
+            check_evlr_length(&path, &mut file, at, len)?;
+        }
         file.seek(SeekFrom::Start(0))
             .map_err(|e| Error::io(&path, e))?;
         let reader = open_laz(&path, file)?;
@@ -314,6 +321,25 @@ fn decode_guarded(
         reader.fill_points(want, buf)
     }))
     .ok()
+}
+
+/// The `las` crate reads the first EVLR whole into a buffer of the length the EVLR claims
+/// (a u64): a claim past the end of the file is refused before it allocates.
+fn check_evlr_length(path: &Path, file: &mut File, at: u64, len: u64) -> Result<()> {
+    // An EVLR header: reserved (2), user id (16), record id (2), then the u64 data length.
+    let mut b = [0u8; 8];
+    let read = file
+        .seek(SeekFrom::Start(at.saturating_add(20)))
+        .and_then(|_| file.read_exact(&mut b));
+    let claim = u64::from_le_bytes(b);
+    if read.is_err() || at.saturating_add(60).saturating_add(claim) > len {
+        return Err(Error::input(
+            path,
+            None,
+            format!("the EVLR at byte {at} claims {claim} bytes but the file is only {len} bytes"),
+        ));
+    }
+    Ok(())
 }
 
 /// Reads until `buf` is full or the stream ends; returns the bytes read.
