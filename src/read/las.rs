@@ -108,6 +108,7 @@ pub fn open_las_input(input: Input) -> Result<LasPoints> {
             offset,
             buf.record_len() as u64,
             total,
+            len,
         )?;
         if let Some(at) = evlr {
             check_evlr_length(&path, &mut file, at, len)?;
@@ -268,8 +269,8 @@ fn laszip_vlr(path: &Path, file: &mut File, (start, count): (u64, u32)) -> Resul
 }
 
 /// Checks what the LAZ decoder asserts or allocates for: its items must make up the header's
-/// point record (else it panics), and a variable-size chunk table must not claim more points
-/// or bytes than the file holds (it reserves for its biggest chunk).
+/// point record (else it panics), and its chunk table must not claim more bytes than the file
+/// holds, nor (variable-size chunks) more points than the header (it reserves by both).
 fn check_laz_items(
     path: &Path,
     file: &mut File,
@@ -277,6 +278,7 @@ fn check_laz_items(
     data_start: u64,
     record_len: u64,
     total: u64,
+    len: u64,
 ) -> Result<()> {
     let Some(data) = laszip_vlr(path, file, vlrs)? else {
         return Ok(());
@@ -290,9 +292,6 @@ fn check_laz_items(
             "the laszip VLR's items take {per_point} bytes a point, but the header's point records are {record_len} bytes"
         )));
     }
-    if !vlr.uses_variable_size_chunks() {
-        return Ok(());
-    }
     file.seek(SeekFrom::Start(data_start))
         .map_err(|e| Error::io(path, e))?;
     let table = laz::laszip::ChunkTable::read_from(&mut *file, &vlr)
@@ -301,9 +300,19 @@ fn check_laz_items(
         .as_ref()
         .iter()
         .fold(0u64, |n, c| n.saturating_add(c.point_count));
-    if points > total {
+    if vlr.uses_variable_size_chunks() && points > total {
         return Err(bad(format!(
             "the LAZ chunk table holds {points} points, but the header says {total}"
+        )));
+    }
+    // The parallel decoder reads a run of chunks into one buffer of their claimed sizes.
+    let bytes = table
+        .as_ref()
+        .iter()
+        .fold(0u64, |n, c| n.saturating_add(c.byte_count));
+    if bytes > len {
+        return Err(bad(format!(
+            "the LAZ chunk table claims {bytes} bytes of chunks, but the file is only {len} bytes"
         )));
     }
     Ok(())
