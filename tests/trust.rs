@@ -176,4 +176,3 @@ fn ifc_entities_left_out_are_named_on_stderr() {
         "the skipped window style is named: {err}"
     );
 }
-
