@@ -135,6 +135,7 @@ macro_rules! outln {
 }
 
 fn main() -> ExitCode {
+    quiet_decoder_panics();
     let cli = Cli::parse();
     match run(cli.cmd) {
         Ok(code) => ExitCode::from(code),
@@ -222,6 +223,22 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             Ok(0)
         }
     }
+}
+
+/// The LAZ reader turns a panic inside the `laz` decoder (its own assertions on corrupt point
+/// bytes) into an input error naming the file; the default hook would print that panic first
+/// and break the one-line rule. Every other panic is printed as before.
+fn quiet_decoder_panics() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let in_laz = info.location().is_some_and(|l| {
+            let f = l.file().replace('\\', "/");
+            f.contains("/laz-") || f.starts_with("laz-")
+        });
+        if !in_laz {
+            default(info);
+        }
+    }));
 }
 
 /// The contract's exit status for a finished check.
