@@ -45,10 +45,11 @@ pub fn inside_rings(rings: &[Vec<Point2<f64>>], q: &Point2<f64>) -> bool {
     inside
 }
 
-/// Most target samples, whatever the design's area: 4 M samples (about 200 MB with the k-d
-/// tree) is a 1 600 m² skin at 2 cm; a larger design is sampled coarser, which costs the ICP
-/// nothing it needs (its correspondences are point-to-plane) and keeps memory bounded by design.
-pub const MAX_TARGET_SAMPLES: f64 = 4.0e6;
+/// Most target samples, whatever the design's area: 16 M samples (about 1 GB with the k-d
+/// tree) is a 6 400 m² skin at 2 cm, above every real house in `shared/data/ifc` (Duplex, the
+/// largest, needs 12.8 M), so their registration is unchanged; a larger design is sampled
+/// coarser, which keeps memory bounded by a constant instead of by the design's area.
+pub const MAX_TARGET_SAMPLES: f64 = 1.6e7;
 
 /// The spacing, widened when the surfaces' extent boxes would hold more than
 /// [`MAX_TARGET_SAMPLES`] cells at it (the boxes bound the samples from above).
@@ -192,19 +193,28 @@ pub(crate) mod tests {
     #[test]
     fn a_huge_design_is_sampled_within_the_budget() {
         // 3 km x 2 km of terrain at 2 cm would be 1.5e10 samples.
-        let s = rect(
+        let big = rect(
             "t:0",
             Point3::new(0.0, 0.0, 0.0),
             Vector3::new(3000.0, 0.0, 0.0),
             Vector3::new(0.0, 2000.0, 0.0),
             Vector3::z(),
         );
-        let t = sample_surfaces(&[s], 0.02);
+        let s = budget_spacing(std::slice::from_ref(&big), 0.02);
+        let cells = (3000.0 / s + 1.0) * (2000.0 / s + 1.0);
         assert!(
-            t.len() as f64 <= MAX_TARGET_SAMPLES && t.len() as f64 > 0.9 * MAX_TARGET_SAMPLES,
-            "{}",
-            t.len()
+            cells <= MAX_TARGET_SAMPLES * 1.001 && cells > 0.9 * MAX_TARGET_SAMPLES,
+            "{cells}"
         );
+        // A building-sized design keeps the spacing asked for.
+        let house = rect(
+            "w:0",
+            Point3::new(0.0, 0.0, 0.0),
+            Vector3::new(40.0, 0.0, 0.0),
+            Vector3::new(0.0, 0.0, 10.0),
+            -Vector3::y(),
+        );
+        assert_eq!(budget_spacing(&[house], 0.02), 0.02);
     }
 
     #[test]
