@@ -78,6 +78,17 @@ fn a_scan_of_another_object_is_inconclusive() {
 }
 
 #[test]
+fn a_scan_that_fits_nowhere_on_the_design_is_inconclusive_not_an_error() {
+    // A small airborne LiDAR sample: no pose puts a single point on the building's surfaces.
+    let dir = tempfile::tempdir().unwrap();
+    let files = case(dir.path(), 1, 50_000);
+    let las = common::shared_data("las/simple.laz").expect("shared/data/las");
+    let (code, report) = check(&files.design, &las, &dir.path().join("out"), &[]);
+    assert_inconclusive(code, &report, "simple.laz");
+    assert_eq!(report["summary"]["evidence"]["scan_on_design"], 0.0);
+}
+
+#[test]
 fn a_room_of_another_building_is_inconclusive() {
     let dir = tempfile::tempdir().unwrap();
     let files = case(dir.path(), 1, 50_000);

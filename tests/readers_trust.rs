@@ -585,8 +585,10 @@ fn corrupt_laz_point_bytes_are_errors_not_panics() {
         .join("fixtures/fuzz/corpus/las/regress-laz-decoder-assert.laz");
     let r = std::panic::catch_unwind(|| read::read_all_points(&p)).expect("no panic");
     let e = err_of(r);
+    // Which of the damaged chunks fails first (the assertion or a short read) depends on the
+    // order the parallel decoder finishes them; both name the file as corrupt.
     assert!(
-        e.contains("regress-laz-decoder-assert.laz") && e.contains("corrupt LAZ point data"),
+        e.contains("regress-laz-decoder-assert.laz") && e.contains("corrupt"),
         "{e}"
     );
 }
@@ -632,4 +634,21 @@ fn laz_evlr_claiming_terabytes_is_refused() {
         Some(1024),
     );
     assert_clean_error(&r, &p, "claims 8933597511680 bytes");
+}
+
+#[test]
+fn laz_layer_sizes_the_chunk_cannot_hold_are_refused() {
+    // Found by fuzzing (las target): a 33 KB LAS 1.4 LAZ whose chunk 15 claims 18 GB of layers;
+    // the LAZ 1.4 decoder sized a 3.9 GB buffer by one claim, and aborted under a memory limit.
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures/fuzz/corpus/las/regress-laz-layer-claim.laz");
+    let d = tempfile::tempdir().unwrap();
+    let r = check(
+        &design(d.path()),
+        &p,
+        &d.path().join("out"),
+        Duration::from_secs(60),
+        Some(1024),
+    );
+    assert_clean_error(&r, &p, "claims 18244616411 bytes of layers");
 }

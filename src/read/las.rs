@@ -315,6 +315,93 @@ fn check_laz_items(
             "the LAZ chunk table claims {bytes} bytes of chunks, but the file is only {len} bytes"
         )));
     }
+    // With fixed-size chunks the decoder sizes its carry-over buffer by the VLR's chunk size.
+    if !vlr.uses_variable_size_chunks() {
+        let chunk = u64::from(vlr.chunk_size());
+        let need = chunk.saturating_mul(record_len);
+        if chunk > total.max(1) && need > LAZ_MAX_CHUNK_BYTES {
+            return Err(bad(format!(
+                "the laszip VLR's chunks of {chunk} points ({need} bytes decoded) exceed the header's {total} points"
+            )));
+        }
+    }
+    check_laz_layers(path, file, &vlr, &table, data_start)
+}
+
+/// Largest decoded chunk (bytes) accepted beyond the header's own point count. LASzip writes
+/// 50,000-point chunks (under 4 MB at any record length); this leaves room for writers that
+/// choose bigger ones while refusing a chunk size only a corrupt VLR claims.
+const LAZ_MAX_CHUNK_BYTES: u64 = 256 << 20;
+
+/// Layers a LAZ 1.4 (layered) item splits into, each with its own byte count in the chunk head.
+fn laz_layers(item: &laz::LazItem) -> Option<u64> {
+    use laz::LazItemType as T;
+    match item.item_type() {
+        T::Point14 => Some(9),
+        T::RGB14 | T::WavePacket14 => Some(1),
+        T::RGBNIR14 => Some(2),
+        T::Byte14(n) => Some(u64::from(n)),
+        _ => None,
+    }
+}
+
+/// A layered (LAZ 1.4) chunk starts with its first point raw, a point count and one byte count
+/// per layer; the decoder allocates each layer's buffer at its claimed size before reading it.
+/// Claims that the chunk's own bytes cannot hold are refused here, before any allocation.
+fn check_laz_layers(
+    path: &Path,
+    file: &mut File,
+    vlr: &laz::LazVlr,
+    table: &laz::laszip::ChunkTable,
+    data_start: u64,
+) -> Result<()> {
+    let items = vlr.items();
+    if !matches!(items.first().map(|i| i.version()), Some(3 | 4)) {
+        return Ok(());
+    }
+    let Some(layers) = items.iter().map(laz_layers).sum::<Option<u64>>() else {
+        return Ok(()); // not a layered item set: the decoder refuses it before allocating
+    };
+    let first_point: u64 = items.iter().map(|i| u64::from(i.size())).sum();
+    let head_len = first_point + 4 + 4 * layers;
+    let mut head = vec![0u8; head_len as usize];
+    // Chunk data follows the 8-byte offset to the chunk table.
+    let mut at = data_start + 8;
+    for (i, chunk) in table.as_ref().iter().enumerate() {
+        if chunk.point_count > 0 && chunk.byte_count < head_len {
+            return Err(Error::input(
+                path,
+                None,
+                format!(
+                    "LAZ chunk {i} holds {} bytes, fewer than its {head_len}-byte head",
+                    chunk.byte_count
+                ),
+            ));
+        }
+        if chunk.point_count > 0 {
+            file.seek(SeekFrom::Start(at))
+                .map_err(|e| Error::io(path, e))?;
+            // A chunk cut by the end of the file is left for the decoder to report.
+            if file.read_exact(&mut head).is_err() {
+                return Ok(());
+            }
+            let claimed: u64 = head[(first_point + 4) as usize..]
+                .chunks_exact(4)
+                .map(|w| u64::from(u32::from_le_bytes([w[0], w[1], w[2], w[3]])))
+                .sum();
+            if claimed > chunk.byte_count - head_len {
+                return Err(Error::input(
+                    path,
+                    None,
+                    format!(
+                        "LAZ chunk {i} claims {claimed} bytes of layers, but holds only {} bytes",
+                        chunk.byte_count
+                    ),
+                ));
+            }
+        }
+        at = at.saturating_add(chunk.byte_count);
+    }
     Ok(())
 }
 

@@ -240,12 +240,9 @@ pub fn register_candidates(
                 angle_deg: opts.fine.max_normal_angle_deg,
             },
         );
-        if fitness == 0.0 {
-            if out.is_empty() {
-                return Err(bad(
-                    "registration found no scan point on any design surface".into(),
-                ));
-            }
+        // A scan of something else fits nowhere: its best pose is kept, with fitness 0, so
+        // that the check reports it inconclusive (evidence, not a bad input).
+        if fitness == 0.0 && !out.is_empty() {
             continue;
         }
         let local = fine.transform;
