@@ -10,8 +10,8 @@ use plumb::check::{check, prepare_design, CheckOptions};
 use plumb::clean::{clean, voxel::VoxelGrid, CleanOptions};
 use plumb::cloud::{PointChunk, PointCloud};
 use plumb::progress::Silent;
-use plumb::synth::files::{write_case, ScanKind};
-use plumb::synth::{sample_scan, thesis_case, Pose, ScanOptions};
+use plumb_synth::files::{write_case, ScanKind};
+use plumb_synth::{sample_scan, thesis_case, Pose, ScanOptions};
 use std::time::Duration;
 
 fn points() -> usize {

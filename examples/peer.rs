@@ -22,8 +22,8 @@ use plumb::geom::{Isometry3, Point3, UnitVector3, Vector3};
 use plumb::read::{open_scan, read_all_points, Scan};
 use plumb::register::icp::{icp_multires, IcpParams};
 use plumb::register::target::Target;
-use plumb::synth::files::{write_case, ScanKind};
-use plumb::synth::{sample_scan, thesis_case, Pose, ScanOptions};
+use plumb_synth::files::{write_case, ScanKind};
+use plumb_synth::{sample_scan, thesis_case, Pose, ScanOptions};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 

@@ -1,14 +1,14 @@
-//! The library side of the `surfaces`, `repair` and `demo` subcommands, so that the binary only
+//! The `surfaces`, `repair` and `demo` subcommands over the library, so that `main` only
 //! parses arguments and prints.
 
-use crate::check::{self, CheckOptions, CheckOutcome};
-use crate::design::{surfaces, zones, Design};
-use crate::error::{Error, Result};
-use crate::progress::Progress;
-use crate::read;
-use crate::repair::{self, RepairOptions};
-use crate::report;
-use crate::segment::mesh as mesh_segment;
+use plumb::check::{self, CheckOptions, CheckOutcome};
+use plumb::design::{surfaces, zones, Design};
+use plumb::error::{Error, Result};
+use plumb::progress::Progress;
+use plumb::read;
+use plumb::repair::{self, RepairOptions};
+use plumb::report;
+use plumb::segment::mesh as mesh_segment;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -51,7 +51,7 @@ pub fn surfaces_listing(
 fn groups_or_regions(
     design_path: &Path,
     zones_path: Option<&Path>,
-) -> Result<(Design, Vec<crate::design::Surface>)> {
+) -> Result<(Design, Vec<plumb::design::Surface>)> {
     let read = read::read_mesh(design_path)?;
     if read.mesh.faces.is_empty() {
         return Err(Error::input(design_path, None, "the mesh has no faces"));
@@ -79,7 +79,7 @@ fn groups_or_regions(
 
 fn listing_text(
     design: &Design,
-    surfaces: &[crate::design::Surface],
+    surfaces: &[plumb::design::Surface],
     skipped: Option<Vec<String>>,
     json: bool,
 ) -> Result<String> {
@@ -156,8 +156,8 @@ pub fn repair_file(input: &Path, output: &Path, weld_tol: f64, min_area: f64) ->
         .map(str::to_ascii_lowercase)
         .unwrap_or_default();
     match ext.as_str() {
-        "obj" => crate::write::obj::write_obj(output, &mesh)?,
-        "ply" => crate::write::ply::write_ply_mesh(output, &mesh, None)?,
+        "obj" => plumb::write::obj::write_obj(output, &mesh)?,
+        "ply" => plumb::write::ply::write_ply_mesh(output, &mesh, None)?,
         _ => return Err(Error::format(output, "output must be .obj or .ply")),
     }
     let mut text = stats.to_string();
@@ -192,7 +192,7 @@ pub fn run_demo(out: &Path, case: u8, progress: &dyn Progress) -> Result<Demo> {
         return Err(Error::Usage(format!("--case must be 1..4, got {case}")));
     }
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-    let files = crate::synth::files::write_thesis_case(out, case, 0xD3E0)?;
+    let files = plumb_synth::files::write_thesis_case(out, case, 0xD3E0)?;
     let mut opts = CheckOptions::new(&files.design, &files.scan);
     opts.zones = Some(files.zones.clone());
     let outcome = check::check(&opts, progress)?;
@@ -205,9 +205,9 @@ pub fn run_demo(out: &Path, case: u8, progress: &dyn Progress) -> Result<Demo> {
     // truth holds and leave the rest undecidable (5 cm strips whose 2 % limit is 1 mm).
     let agrees = s.verdict
         == if t.compliant {
-            crate::judge::CheckVerdict::Compliant
+            plumb::judge::CheckVerdict::Compliant
         } else {
-            crate::judge::CheckVerdict::OutOfLimits
+            plumb::judge::CheckVerdict::OutOfLimits
         };
     let judgement = match (agrees, same_counts) {
         (true, true) => "plumb agrees".to_string(),

@@ -2,6 +2,8 @@
 //! (0 checked and compliant, 1 checked and out of limits, 2 bad input or usage, 3 checked but
 //! inconclusive).
 
+mod commands;
+
 use clap::{Parser, Subcommand};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use plumb::check::{self, CheckOptions};
@@ -184,7 +186,7 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             zones,
             json,
         } => {
-            let text = plumb::commands::surfaces_listing(&design, zones.as_deref(), json)?;
+            let text = commands::surfaces_listing(&design, zones.as_deref(), json)?;
             out!("{text}");
             Ok(0)
         }
@@ -194,7 +196,7 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             weld_tol,
             min_area,
         } => {
-            let summary = plumb::commands::repair_file(&input, &output, weld_tol, min_area)?;
+            let summary = commands::repair_file(&input, &output, weld_tol, min_area)?;
             outln!("{summary}");
             Ok(0)
         }
@@ -216,8 +218,10 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             no_progress,
         } => {
             let bars = Bars::new(no_progress);
-            let demo = plumb::commands::run_demo(&out, case, bars.as_progress())?;
+            let demo = commands::run_demo(&out, case, bars.as_progress())?;
             drop(bars);
+            let inputs: Vec<String> = demo.inputs.iter().map(|p| p.display().to_string()).collect();
+            outln!("inputs: {}", inputs.join(", "));
             print_summary(&demo.outcome, &out.join("report"));
             outln!("{}", demo.truth_line);
             Ok(0)

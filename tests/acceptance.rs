@@ -4,9 +4,9 @@
 
 use plumb::check::{check, CheckOptions};
 use plumb::progress::Silent;
-use plumb::synth::eval::{evaluate, Evaluation};
-use plumb::synth::files::{write_case, ScanKind};
-use plumb::synth::{thesis_case, Pose, ScanOptions};
+use plumb_synth::eval::{evaluate, Evaluation};
+use plumb_synth::files::{write_case, ScanKind};
+use plumb_synth::{thesis_case, Pose, ScanOptions};
 
 fn run(k: u8, pose: &Pose, kind: ScanKind, scan: &ScanOptions, zones: bool) -> Evaluation {
     let dir = tempfile::tempdir().unwrap();

@@ -5,8 +5,8 @@
 
 use assert_cmd::Command;
 use plumb::geom::Vector3;
-use plumb::synth::files::{write_case, ScanKind};
-use plumb::synth::{thesis_case, Pose, ScanOptions};
+use plumb_synth::files::{write_case, ScanKind};
+use plumb_synth::{thesis_case, Pose, ScanOptions};
 
 #[test]
 fn a_scan_on_the_design_control_is_refined_where_it_stands() {

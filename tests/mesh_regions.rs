@@ -6,7 +6,7 @@ mod common;
 use common::surfaces_json;
 use plumb::repair::{repair, RepairOptions};
 use plumb::segment::mesh::{coplanar_regions, SegmentOptions};
-use plumb::synth::{artefact_mesh, thesis_case, Pose};
+use plumb_synth::{artefact_mesh, thesis_case, Pose};
 
 #[test]
 fn artefact_meshes_segment_into_the_true_region_count() {

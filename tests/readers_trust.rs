@@ -652,3 +652,14 @@ fn laz_layer_sizes_the_chunk_cannot_hold_are_refused() {
     );
     assert_clean_error(&r, &p, "claims 18244616411 bytes of layers");
 }
+
+#[test]
+fn laz_chunk_table_sums_that_overflow_are_errors_not_panics() {
+    // Found by fuzzing (las target): a chunk table whose byte counts sum past u64::MAX. The LAZ
+    // crate's sum overflows, which panics in debug builds (as tests run) and wraps in release.
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures/fuzz/corpus/las/regress-laz-table-overflow.laz");
+    let r = std::panic::catch_unwind(|| read::read_all_points(&p)).expect("no panic");
+    let e = err_of(r);
+    assert!(e.contains("regress-laz-table-overflow.laz"), "{e}");
+}

@@ -5,8 +5,8 @@
 //! Chromium and validates the BCF XML with xmllint when those tools are installed.
 
 use assert_cmd::Command;
-use plumb::synth::files::{write_case, CaseFiles, ScanKind};
-use plumb::synth::{thesis_case, Pose, ScanOptions};
+use plumb_synth::files::{write_case, CaseFiles, ScanKind};
+use plumb_synth::{thesis_case, Pose, ScanOptions};
 use std::path::{Path, PathBuf};
 
 fn plumb() -> Command {

@@ -7,8 +7,8 @@ use assert_cmd::Command;
 use plumb::check::{check, CheckOptions};
 use plumb::progress::Progress;
 use plumb::read::{self, Scan};
-use plumb::synth::files::{write_case, CaseFiles, ScanKind};
-use plumb::synth::{thesis_case, Pose, ScanOptions};
+use plumb_synth::files::{write_case, CaseFiles, ScanKind};
+use plumb_synth::{thesis_case, Pose, ScanOptions};
 use std::path::Path;
 use std::sync::Mutex;
 

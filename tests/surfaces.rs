@@ -4,7 +4,7 @@
 
 mod common;
 use common::surfaces_json;
-use plumb::synth::{design_mesh, thesis_case, zones_mesh, TruthSurface};
+use plumb_synth::{design_mesh, thesis_case, zones_mesh, TruthSurface};
 use serde_json::Value;
 
 fn pair<'a>(t: &TruthSurface, got: &'a [Value]) -> Option<&'a Value> {
@@ -41,7 +41,7 @@ fn thesis_design_surfaces_equal_the_truth() {
         plumb::write::write_obj(&design, &design_mesh(&case.built)).unwrap();
         plumb::write::write_obj(&zones, &zones_mesh(&case.built)).unwrap();
         // The as-built of case k is itself a design: its truth is its own skin.
-        let truth = plumb::synth::Truth::new("self", &case.built, &case.built);
+        let truth = plumb_synth::Truth::new("self", &case.built, &case.built);
         for with_zones in [true, false] {
             let mut args = vec![std::ffi::OsStr::new("--design"), design.as_os_str()];
             if with_zones {

@@ -1,9 +1,9 @@
 //! The generated thesis building, its variants, scans and artefact meshes against hand figures.
 
 use plumb::geom::{Point3, Vector3};
-use plumb::synth::grid::CellGrid;
-use plumb::synth::scan::{SRC_CLUTTER, SRC_OUTLIER};
-use plumb::synth::*;
+use plumb_synth::grid::CellGrid;
+use plumb_synth::scan::{SRC_CLUTTER, SRC_OUTLIER};
+use plumb_synth::*;
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol

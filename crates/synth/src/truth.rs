@@ -3,7 +3,7 @@
 use super::building::{to_m, Building};
 use super::grid::{axis_normal, contract_axes, plane_axes, CellGrid};
 use super::pose::Pose;
-use crate::geom::iso_to_rows;
+use plumb::geom::iso_to_rows;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -134,7 +134,7 @@ fn surface_from_cells(
     hi[axis] = lo[axis];
     let axes = contract_axes(axis, sign);
     // Contract axes of an axis-aligned face are ± world axes: the extent is the box side.
-    let ext = |v: &crate::geom::Vector3<f64>| {
+    let ext = |v: &plumb::geom::Vector3<f64>| {
         let w = (0..3)
             .max_by(|&i, &j| v[i].abs().total_cmp(&v[j].abs()))
             .unwrap_or(0);
@@ -620,7 +620,7 @@ fn summarize(surfaces: &[TruthSurface]) -> TruthSummary {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::synth::BuildingParams;
+    use crate::BuildingParams;
 
     #[test]
     fn two_storeys_stack_into_a_sound_building() {

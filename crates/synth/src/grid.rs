@@ -5,8 +5,8 @@
 //! and an empty cell is visible skin of E; between E and another element it is hidden.
 
 use super::building::{to_m, Building, IBox};
-use crate::geom::{surface_axes, UnitVector3, Vector3};
-use crate::mesh::{Face, Mesh};
+use plumb::geom::{surface_axes, UnitVector3, Vector3};
+use plumb::mesh::{Face, Mesh};
 use std::collections::{BTreeMap, HashMap, HashSet, VecDeque};
 
 /// The in-plane axes of a face normal to `axis`, in increasing order.
@@ -370,7 +370,7 @@ impl MeshBuilder {
                 *self.index.entry(key).or_insert_with(|| {
                     self.mesh
                         .positions
-                        .push(crate::geom::Point3::new(p[0], p[1], p[2]));
+                        .push(plumb::geom::Point3::new(p[0], p[1], p[2]));
                     (self.mesh.positions.len() - 1) as u32
                 })
             })
@@ -465,8 +465,8 @@ mod tests {
         for axis in 0..3 {
             for sign in [-1i8, 1] {
                 let q = rect_corners(axis, sign, 1.0, [0.0, 2.0], [0.0, 3.0])
-                    .map(crate::geom::Point3::from);
-                let n = crate::geom::newell_normal(&q);
+                    .map(plumb::geom::Point3::from);
+                let n = plumb::geom::newell_normal(&q);
                 assert!(
                     (n.normalize() - axis_normal(axis, sign)).norm() < 1e-12,
                     "{axis} {sign}"

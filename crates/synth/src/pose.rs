@@ -1,6 +1,6 @@
 //! Scan poses: where the scanner's coordinate system sits relative to the design frame.
 
-use crate::geom::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use plumb::geom::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 /// A scan pose. Scan coordinates are `design_to_scan() · p` for a design-frame point `p`:
 /// first a yaw about Z, then a tilt about a horizontal axis at `tilt_axis_deg` from X, then the

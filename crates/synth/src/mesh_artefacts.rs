@@ -5,8 +5,8 @@ use super::building::{to_m, Building};
 use super::grid::{plane_axes, CellGrid};
 use super::pose::Pose;
 use super::truth::{visible_skin, SkinSurface};
-use crate::geom::Point3;
-use crate::mesh::{Face, Mesh};
+use plumb::geom::Point3;
+use plumb::mesh::{Face, Mesh};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap};
 

@@ -164,7 +164,8 @@ pub fn open_las_input(input: Input) -> Result<LasPoints> {
 fn open_laz(path: &Path, file: File) -> Result<las::Reader> {
     let open = |file: File, par: las::LazParallelism| {
         let opts = las::ReaderOptions::default().with_laz_parallelism(par);
-        las::Reader::with_options(BufReader::with_capacity(1 << 20, file), opts)
+        laz_guarded(|| las::Reader::with_options(BufReader::with_capacity(1 << 20, file), opts))
+            .ok_or_else(|| laz_gave_up(path, "header"))?
             .map_err(|e| las_error(path, e))
     };
     let again = file.try_clone().map_err(|e| Error::io(path, e))?;
@@ -284,7 +285,8 @@ fn check_laz_items(
         return Ok(());
     };
     let bad = |what: String| Error::input(path, None, what);
-    let vlr = laz::LazVlr::read_from(data.as_slice())
+    let vlr = laz_guarded(|| laz::LazVlr::read_from(data.as_slice()))
+        .ok_or_else(|| laz_gave_up(path, "laszip VLR"))?
         .map_err(|e| bad(format!("unreadable laszip VLR: {e}")))?;
     let per_point: u64 = vlr.items().iter().map(|i| u64::from(i.size())).sum();
     if per_point != record_len {
@@ -294,7 +296,8 @@ fn check_laz_items(
     }
     file.seek(SeekFrom::Start(data_start))
         .map_err(|e| Error::io(path, e))?;
-    let table = laz::laszip::ChunkTable::read_from(&mut *file, &vlr)
+    let table = laz_guarded(|| laz::laszip::ChunkTable::read_from(&mut *file, &vlr))
+        .ok_or_else(|| laz_gave_up(path, "chunk table"))?
         .map_err(|e| bad(format!("unreadable LAZ chunk table: {e}")))?;
     let points = table
         .as_ref()
@@ -405,18 +408,17 @@ fn check_laz_layers(
     Ok(())
 }
 
-/// Decodes `want` LAZ points into `buf`; `None` when the decoder panicked. Its arithmetic
-/// decoder asserts on (and can divide by zero over) bytes no encoder writes, and a corrupt
-/// file must end in an error naming it, not in a crash. The reader is not used again after.
-fn decode_guarded(
-    reader: &mut las::Reader,
-    want: u64,
-    buf: &mut las::PointData,
-) -> Option<las::Result<u64>> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        reader.fill_points(want, buf)
-    }))
-    .ok()
+/// Runs a call into the LAZ crate on bytes from the file; `None` when it panicked. Its
+/// arithmetic decoder asserts on (and can divide by zero over) bytes no encoder writes, and its
+/// table sums overflow in debug builds: a corrupt file must end in an error naming it, not in a
+/// crash. Whatever the call was building is dropped.
+fn laz_guarded<T>(call: impl FnOnce() -> T) -> Option<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(call)).ok()
+}
+
+/// The error for a LAZ structure the decoder could not read without panicking.
+fn laz_gave_up(path: &Path, what: &str) -> Error {
+    Error::input(path, None, format!("corrupt LAZ {what}: the decoder gave up"))
 }
 
 /// The `las` crate reads the first EVLR whole into a buffer of the length the EVLR claims
@@ -473,7 +475,7 @@ impl PointSource for LasPoints {
                 }
                 whole
             }
-            Source::Laz(reader) => match decode_guarded(reader, want, &mut self.buf) {
+            Source::Laz(reader) => match laz_guarded(|| reader.fill_points(want, &mut self.buf)) {
                 None => {
                     return Err(Error::input(
                         &self.path,

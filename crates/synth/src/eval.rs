@@ -1,7 +1,7 @@
 //! Scores a report against the generator's truth: the acceptance figures of the check.
 
 use super::Truth;
-use crate::report::{Report, Status};
+use plumb::report::{Report, Status};
 use nalgebra::{Matrix4, Point3};
 use serde::Serialize;
 
@@ -41,7 +41,7 @@ pub struct Evaluation {
     /// Report's and truth's `compliant`.
     pub compliant: [bool; 2],
     /// The report's verdict.
-    pub verdict: crate::judge::CheckVerdict,
+    pub verdict: plumb::judge::CheckVerdict,
 }
 
 impl Evaluation {
@@ -57,7 +57,7 @@ impl Evaluation {
     /// The report's verdict is the truth's: compliant when the truth is, proven out of limits
     /// when it is not (inconclusive agrees with neither).
     pub fn verdict_agrees(&self) -> bool {
-        use crate::judge::CheckVerdict::*;
+        use plumb::judge::CheckVerdict::*;
         self.verdict
             == if self.compliant[1] {
                 Compliant

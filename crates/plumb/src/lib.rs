@@ -14,7 +14,6 @@
 pub mod check;
 pub mod clean;
 pub mod cloud;
-pub mod commands;
 pub mod design;
 pub mod error;
 pub mod geom;
@@ -32,7 +31,6 @@ pub mod repair;
 pub mod report;
 pub mod segment;
 pub mod spatial;
-pub mod synth;
 pub mod write;
 
 pub use error::{Error, Result};

@@ -6,8 +6,8 @@ use super::{
     artefact_mesh, design_mesh, sample_scan, thesis_case, zones_mesh, Case, Pose, ScanOptions,
     Truth, TruthSummary,
 };
-use crate::error::{Error, Result};
-use crate::geom::Point3;
+use plumb::error::{Error, Result};
+use plumb::geom::Point3;
 use std::path::{Path, PathBuf};
 
 /// How the as-built capture is written.
@@ -74,8 +74,8 @@ pub fn write_case(
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let design = dir.join("design.obj");
     let zones = dir.join("zones.obj");
-    crate::write::write_obj(&design, &design_mesh(&case.design))?;
-    crate::write::write_obj(&zones, &zones_mesh(&case.design))?;
+    plumb::write::write_obj(&design, &design_mesh(&case.design))?;
+    plumb::write::write_obj(&zones, &zones_mesh(&case.design))?;
     let scan_path = dir.join(format!(
         "scan{}.{}",
         if kind == ScanKind::MeshPly {
@@ -88,8 +88,8 @@ pub fn write_case(
     let truth = if kind.is_mesh() {
         let (mesh, _) = artefact_mesh(&case.built, pose, scan.seed);
         match kind {
-            ScanKind::MeshObj => crate::write::write_obj(&scan_path, &mesh)?,
-            _ => crate::write::write_ply_mesh(&scan_path, &mesh, None)?,
+            ScanKind::MeshObj => plumb::write::write_obj(&scan_path, &mesh)?,
+            _ => plumb::write::write_ply_mesh(&scan_path, &mesh, None)?,
         }
         case.truth.clone().with_pose(pose)
     } else {
@@ -100,7 +100,7 @@ pub fn write_case(
     let truth_path = dir.join("truth.json");
     let text = serde_json::to_string_pretty(&truth)
         .map_err(|e| Error::Usage(format!("cannot serialise the truth: {e}")))?;
-    crate::write::atomic_write(&truth_path, |w| {
+    plumb::write::atomic_write(&truth_path, |w| {
         std::io::Write::write_all(w, text.as_bytes())
     })?;
     Ok(CaseFiles {
@@ -115,10 +115,10 @@ pub fn write_case(
 
 fn write_points(path: &Path, pts: &[Point3<f64>], kind: ScanKind) -> Result<()> {
     match kind {
-        ScanKind::Las => crate::write::write_las(path, pts, None, false),
-        ScanKind::Laz => crate::write::write_las(path, pts, None, true),
-        ScanKind::Ply => crate::write::write_ply_points(path, pts, &Default::default()),
-        _ => crate::write::atomic_write(path, |w| {
+        ScanKind::Las => plumb::write::write_las(path, pts, None, false),
+        ScanKind::Laz => plumb::write::write_las(path, pts, None, true),
+        ScanKind::Ply => plumb::write::write_ply_points(path, pts, &Default::default()),
+        _ => plumb::write::atomic_write(path, |w| {
             use std::io::Write;
             for p in pts {
                 writeln!(w, "{:.4} {:.4} {:.4}", p.x, p.y, p.z)?;

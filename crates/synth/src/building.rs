@@ -4,7 +4,7 @@
 //! same coordinate (no 1-ulp slivers when the skin is computed on the cell grid).
 
 use super::params::BuildingParams;
-use crate::geom::{Aabb, Point3};
+use plumb::geom::{Aabb, Point3};
 use serde::{Deserialize, Serialize};
 
 /// Micrometres per metre.

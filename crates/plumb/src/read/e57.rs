@@ -294,7 +294,7 @@ mod tests {
     fn shared_data(rel: &str) -> Option<PathBuf> {
         let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
         [
-            manifest.join("../shared/data"),
+            manifest.join("../../../shared/data"),
             PathBuf::from("/work/shared/data"),
         ]
         .into_iter()

@@ -5,7 +5,7 @@ use super::building::Building;
 use super::grid::{axis_normal, plane_axes};
 use super::pose::Pose;
 use super::truth::visible_skin;
-use crate::geom::{iso_to_rows, Aabb, Point3, Vector3};
+use plumb::geom::{iso_to_rows, Aabb, Point3, Vector3};
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
