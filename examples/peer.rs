@@ -13,7 +13,7 @@
 //! Each prints one line `RESULT key=value ...`; times cover the stage after its input is in memory
 //! (`decode` and `voxel` time the whole read).
 
-use plumb::clean::knn::Knn;
+use plumb::spatial::Knn;
 use plumb::clean::normals::estimate_normals_with;
 use plumb::clean::outliers::remove_statistical_outliers;
 use plumb::clean::voxel::VoxelGrid;

@@ -6,6 +6,47 @@ pub use nalgebra::{
     UnitVector3, Vector2, Vector3,
 };
 
+/// What "level" means, said once: a face is level (a floor, a ceiling, a slab's top or soffit)
+/// when its unit normal's vertical component is at least this in magnitude, i.e. within about
+/// 25.8° of vertical. Scanned normals of a floor stay well inside it at 3 mm noise; a 30° roof
+/// pitch falls outside, so a pitched roof is never taken for a floor.
+pub const LEVEL_COS: f64 = 0.9;
+
+/// True when a face with unit normal `n` faces up and is level ([`LEVEL_COS`]).
+pub fn faces_up(n: &Vector3<f64>) -> bool {
+    n.z >= LEVEL_COS
+}
+
+/// True when a face with unit normal `n` faces down and is level ([`LEVEL_COS`]).
+pub fn faces_down(n: &Vector3<f64>) -> bool {
+    n.z <= -LEVEL_COS
+}
+
+/// True when a face with unit normal `n` is level, facing up or down ([`LEVEL_COS`]).
+pub fn is_level(n: &Vector3<f64>) -> bool {
+    n.z.abs() >= LEVEL_COS
+}
+
+/// σ of Gaussian noise per unit of median absolute deviation (1 / Φ⁻¹(3/4)).
+pub const MAD_SIGMA: f64 = 1.4826;
+
+/// The median of `v` (the upper one of an even count; 0 for an empty slice), reordering `v`.
+pub fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let m = v.len() / 2;
+    v.select_nth_unstable_by(m, f64::total_cmp);
+    v[m]
+}
+
+/// The robust σ of residuals: [`MAD_SIGMA`] × the median of their absolute values (0 for
+/// none). `v` is replaced by the absolute values, reordered.
+pub fn robust_sigma(v: &mut [f64]) -> f64 {
+    v.iter_mut().for_each(|x| *x = x.abs());
+    MAD_SIGMA * median(v)
+}
+
 /// The vertical direction of the design frame (designs are Z-up, like IFC and the contract).
 pub fn up() -> UnitVector3<f64> {
     Vector3::z_axis()

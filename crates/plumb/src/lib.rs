@@ -23,7 +23,6 @@ pub mod locate;
 pub mod matching;
 pub mod measure;
 pub mod mesh;
-mod occupancy;
 pub mod progress;
 pub mod read;
 pub mod register;

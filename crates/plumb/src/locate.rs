@@ -16,8 +16,8 @@
 
 use crate::cloud::PointCloud;
 use crate::design::Surface;
-use crate::geom::{polygon_distance, Point3, Vector3};
-use crate::occupancy::{quantise, Occupancy};
+use crate::geom::{faces_down, faces_up, is_level, polygon_distance, Point3, Vector3};
+use crate::spatial::{quantise, CellGrid, Occupancy};
 use rayon::prelude::*;
 
 /// Parameters of [`locate_elements`].
@@ -274,11 +274,10 @@ fn with_floors_under(
     if cloud.normals.len() != cloud.len() || opts.max_vertical <= 0.0 {
         return shifts;
     }
-    let mut floor: std::collections::HashMap<(i64, i64), Vec<Point3<f64>>> = Default::default();
+    let mut floor: CellGrid<2, Vec<Point3<f64>>> = CellGrid::new(CELL);
     for (p, n) in cloud.positions.iter().zip(&cloud.normals) {
-        if n.z >= 0.9 {
-            let key = ((p.x / CELL).floor() as i64, (p.y / CELL).floor() as i64);
-            floor.entry(key).or_default().push(*p);
+        if faces_up(n) {
+            floor.push([p.x, p.y], *p);
         }
     }
     for (e, ss) in per.iter().enumerate() {
@@ -299,7 +298,7 @@ fn with_floors_under(
             .filter(|(o, _)| *o != e)
             .flat_map(|(_, os)| os.iter().copied())
             .filter(|s| {
-                s.frame.normal.z >= 0.9
+                faces_up(&s.frame.normal)
                     && (s.frame.origin.z - z0).abs() <= TOUCH
                     && foot.iter().any(|p| {
                         crate::geom::polygon_distance(&s.rings, &s.frame.to_2d(p)) <= TOUCH
@@ -320,7 +319,7 @@ fn with_floors_under(
         // Up-facing points within a cell or two of the foot, within the vertical reach.
         let (mut lo, mut hi) = ([i64::MAX; 2], [i64::MIN; 2]);
         for p in &foot {
-            let k = [(p.x / CELL).floor() as i64, (p.y / CELL).floor() as i64];
+            let k = floor.key([p.x, p.y]);
             for a in 0..2 {
                 lo[a] = lo[a].min(k[a] - 1);
                 hi[a] = hi[a].max(k[a] + 1);
@@ -328,13 +327,11 @@ fn with_floors_under(
         }
         let nb = (2.0 * opts.max_vertical / BIN).ceil() as usize + 1;
         let mut hist = vec![0usize; nb];
-        for i in lo[0]..=hi[0] {
-            for j in lo[1]..=hi[1] {
-                for p in floor.get(&(i, j)).map_or(&[][..], |v| v.as_slice()) {
-                    let h = p.z - z0 + opts.max_vertical;
-                    if (0.0..2.0 * opts.max_vertical).contains(&h) && over_support(p.x, p.y) {
-                        hist[((h / BIN) as usize).min(nb - 1)] += 1;
-                    }
+        for (_, pts) in floor.block(lo, hi) {
+            for p in pts {
+                let h = p.z - z0 + opts.max_vertical;
+                if (0.0..2.0 * opts.max_vertical).contains(&h) && over_support(p.x, p.y) {
+                    hist[((h / BIN) as usize).min(nb - 1)] += 1;
                 }
             }
         }
@@ -354,7 +351,7 @@ fn with_floors_under(
             .filter_map(|s| {
                 per.get(s.element)?
                     .iter()
-                    .filter(|d| d.frame.normal.z <= -0.9 && d.frame.origin.z < z0 - TOUCH)
+                    .filter(|d| faces_down(&d.frame.normal) && d.frame.origin.z < z0 - TOUCH)
                     .map(|d| z0 - d.frame.origin.z)
                     .min_by(f64::total_cmp)
             })
@@ -540,7 +537,7 @@ fn surface_moves(surfaces: &[Surface], shifts: &[ElementShift]) -> Vec<Vector3<f
         .iter()
         .map(|s| {
             let own = shift_of(s.element);
-            if in_plan(s.element) || s.frame.normal.z.abs() < 0.9 {
+            if in_plan(s.element) || !is_level(&s.frame.normal) {
                 return own;
             }
             let Some(ring) = s.rings.first() else {
@@ -800,7 +797,7 @@ mod tests {
         let located = displaced(&surfaces, &[stay, stay, moved]);
         let mut seen = [0; 3];
         for (s, l) in surfaces.iter().zip(&located) {
-            if s.element != 0 || s.frame.normal.z < 0.9 {
+            if s.element != 0 || !faces_up(&s.frame.normal) {
                 continue;
             }
             let dx = l.frame.origin.x - s.frame.origin.x;

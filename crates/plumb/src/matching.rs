@@ -19,6 +19,7 @@ use crate::design::Surface;
 use crate::geom::{segment_distance, Point2, Point3, Vector3};
 use crate::segment::cloud::Region;
 use nalgebra::Matrix3;
+use crate::spatial::CellGrid;
 use std::collections::HashMap;
 
 /// Parameters of [`match_surfaces`].
@@ -248,9 +249,9 @@ fn direct_matches(
     if cloud.is_empty() {
         return;
     }
-    let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+    let mut grid: CellGrid<3, Vec<u32>> = CellGrid::new(CELL);
     for (i, p) in cloud.positions.iter().enumerate() {
-        grid.entry(cell_key(p, CELL)).or_default().push(i as u32);
+        grid.push(p.coords.into(), i as u32);
     }
     let have_normals = cloud.normals.len() == cloud.len();
     // Points that regions already gave to a surface stay with it, unless they lie nearer to
@@ -310,10 +311,7 @@ fn direct_matches(
                 }
             }
         }
-        let (klo, khi) = (
-            cell_key(&Point3::from(lo), CELL),
-            cell_key(&Point3::from(hi), CELL),
-        );
+        let (klo, khi) = (grid.key(lo), grid.key(hi));
         if (0..3)
             .map(|k| (khi[k] - klo[k] + 1).max(0))
             .product::<i64>()
@@ -323,45 +321,38 @@ fn direct_matches(
         }
         // (point, height above the design plane, inside the footprint proper)
         let mut cand: Vec<(u32, f64, bool)> = Vec::new();
-        for i in klo[0]..=khi[0] {
-            for j in klo[1]..=khi[1] {
-                for k in klo[2]..=khi[2] {
-                    let Some(ids) = grid.get(&[i, j, k]) else {
+        for (_, ids) in grid.block(klo, khi) {
+            for &id in ids {
+                let p = &cloud.positions[id as usize];
+                if have_normals && cloud.normals[id as usize].dot(&n).abs() < 0.6 {
+                    continue;
+                }
+                let Some((d, h)) = f.locate(&(p - slide), grow) else {
+                    continue;
+                };
+                if (h - h0).abs() > window {
+                    continue;
+                }
+                let o = owner[id as usize];
+                if o != NONE && o != s as u32 {
+                    let mine = d.hypot(h - h0);
+                    let owner = &feet[o as usize];
+                    let (their_d, their_h) = owner
+                        .locate(p, f64::INFINITY)
+                        .unwrap_or((f64::INFINITY, 0.0));
+                    // On the plane of a face that looks the same way, over this
+                    // face's outline and off that face's, a point is this face's
+                    // whatever the heights: a column top that grew 15 cm lies as far
+                    // from its design plane as from the raised beam top beside it.
+                    let over_mine = d <= 0.0
+                        && their_d > 0.0
+                        && their_h.abs() <= BAND
+                        && owner.s.frame.normal.dot(&n) > 0.9;
+                    if their_d.hypot(their_h) <= mine && !over_mine {
                         continue;
-                    };
-                    for &id in ids {
-                        let p = &cloud.positions[id as usize];
-                        if have_normals && cloud.normals[id as usize].dot(&n).abs() < 0.6 {
-                            continue;
-                        }
-                        let Some((d, h)) = f.locate(&(p - slide), grow) else {
-                            continue;
-                        };
-                        if (h - h0).abs() > window {
-                            continue;
-                        }
-                        let o = owner[id as usize];
-                        if o != NONE && o != s as u32 {
-                            let mine = d.hypot(h - h0);
-                            let owner = &feet[o as usize];
-                            let (their_d, their_h) = owner
-                                .locate(p, f64::INFINITY)
-                                .unwrap_or((f64::INFINITY, 0.0));
-                            // On the plane of a face that looks the same way, over this
-                            // face's outline and off that face's, a point is this face's
-                            // whatever the heights: a column top that grew 15 cm lies as far
-                            // from its design plane as from the raised beam top beside it.
-                            let over_mine = d <= 0.0
-                                && their_d > 0.0
-                                && their_h.abs() <= BAND
-                                && owner.s.frame.normal.dot(&n) > 0.9;
-                            if their_d.hypot(their_h) <= mine && !over_mine {
-                                continue;
-                            }
-                        }
-                        cand.push((id, h - h0, d <= MARGIN));
                     }
                 }
+                cand.push((id, h - h0, d <= MARGIN));
             }
         }
         if cand.iter().filter(|c| c.2).count() < opts.min_points {
@@ -490,29 +481,20 @@ fn element_displacements(
 /// distances (the median, so outliers do not count).
 fn mean_spacing(cloud: &PointCloud) -> f64 {
     const CELL: f64 = 0.1;
-    let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+    let mut grid: CellGrid<3, Vec<u32>> = CellGrid::new(CELL);
     for (i, p) in cloud.positions.iter().enumerate() {
-        grid.entry(cell_key(p, CELL)).or_default().push(i as u32);
+        grid.push(p.coords.into(), i as u32);
     }
     let step = (cloud.len() / 2000).max(1);
     let mut d: Vec<f64> = (0..cloud.len())
         .step_by(step)
         .filter_map(|i| {
             let p = &cloud.positions[i];
-            let k = cell_key(p, CELL);
             let mut best = f64::INFINITY;
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    for dz in -1..=1 {
-                        for &j in grid
-                            .get(&[k[0] + dx, k[1] + dy, k[2] + dz])
-                            .map(Vec::as_slice)
-                            .unwrap_or(&[])
-                        {
-                            if j as usize != i {
-                                best = best.min((cloud.positions[j as usize] - p).norm());
-                            }
-                        }
+            for (_, ids) in grid.around(grid.key(p.coords.into()), 1) {
+                for &j in ids {
+                    if j as usize != i {
+                        best = best.min((cloud.positions[j as usize] - p).norm());
                     }
                 }
             }
@@ -524,14 +506,6 @@ fn mean_spacing(cloud: &PointCloud) -> f64 {
     }
     d.sort_by(f64::total_cmp);
     d[d.len() / 2].max(1e-3)
-}
-
-fn cell_key(p: &Point3<f64>, cell: f64) -> [i64; 3] {
-    [
-        (p.x / cell).floor() as i64,
-        (p.y / cell).floor() as i64,
-        (p.z / cell).floor() as i64,
-    ]
 }
 
 /// The region's normal sign when its point normals agree on one (≥ 90 %), else `None`.
@@ -732,66 +706,45 @@ fn split_points(
     out
 }
 
-/// Dense 2D grid of points in a surface's frame for truncated nearest-point queries.
+/// 2D grid of points in a surface's frame for truncated nearest-point queries.
 struct PlaneGrid {
-    cell: f64,
-    min: [f64; 2],
-    dims: [usize; 2],
-    cells: Vec<Vec<[f64; 3]>>,
+    grid: CellGrid<2, Vec<[f64; 3]>>,
 }
 
 impl PlaneGrid {
     fn new(pts: Vec<[f64; 3]>, cell: f64) -> Self {
         let mut min = [f64::INFINITY; 2];
-        let mut max = [f64::NEG_INFINITY; 2];
         for p in &pts {
             for k in 0..2 {
                 min[k] = min[k].min(p[k]);
-                max[k] = max[k].max(p[k]);
             }
         }
-        let dims =
-            [0, 1].map(|k| (((max[k] - min[k]) / cell).floor().max(0.0) as usize + 1).min(1 << 14));
-        let mut cells = vec![Vec::new(); dims[0] * dims[1]];
+        let mut grid = CellGrid::with_origin(cell, min);
         for p in pts {
-            let [i, j] = [0, 1]
-                .map(|k| (((p[k] - min[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1));
-            cells[j * dims[0] + i].push(p);
+            grid.push([p[0], p[1]], p);
         }
-        PlaneGrid {
-            cell,
-            min,
-            dims,
-            cells,
-        }
+        PlaneGrid { grid }
     }
 
     /// Distance from (u, v, 0) to the nearest point, or `d_max` when none is nearer.
     fn nearest(&self, q: Point2<f64>, d_max: f64) -> f64 {
-        let ci = [
-            ((q.x - self.min[0]) / self.cell).floor() as i64,
-            ((q.y - self.min[1]) / self.cell).floor() as i64,
-        ];
+        let cell = self.grid.cell();
+        let ci = self.grid.key([q.x, q.y]);
         let mut best = d_max * d_max;
-        let rings = (d_max / self.cell).ceil() as i64 + 1;
+        let rings = (d_max / cell).ceil() as i64 + 1;
         for k in 0..=rings {
             // Cells of ring k are at least (k - 1) cells away.
-            let lower = ((k - 1).max(0) as f64) * self.cell;
+            let lower = ((k - 1).max(0) as f64) * cell;
             if lower * lower >= best {
                 break;
             }
-            for j in ci[1] - k..=ci[1] + k {
-                for i in ci[0] - k..=ci[0] + k {
-                    if (i - ci[0]).abs() != k && (j - ci[1]).abs() != k {
-                        continue;
-                    }
-                    if i < 0 || j < 0 || i >= self.dims[0] as i64 || j >= self.dims[1] as i64 {
-                        continue;
-                    }
-                    for p in &self.cells[j as usize * self.dims[0] + i as usize] {
-                        let d2 = (p[0] - q.x).powi(2) + (p[1] - q.y).powi(2) + p[2] * p[2];
-                        best = best.min(d2);
-                    }
+            for (c, pts) in self.grid.around(ci, k) {
+                if (c[0] - ci[0]).abs() != k && (c[1] - ci[1]).abs() != k {
+                    continue;
+                }
+                for p in pts {
+                    let d2 = (p[0] - q.x).powi(2) + (p[1] - q.y).powi(2) + p[2] * p[2];
+                    best = best.min(d2);
                 }
             }
         }

@@ -16,8 +16,10 @@ use crate::cloud::PointCloud;
 use crate::design::Surface;
 pub use crate::geom::{point_in_ring, point_in_surface};
 use crate::geom::{
-    polygon_distance, segment_distance, Plane, Point2, Point3, UnitVector3, Vector3,
+    median, polygon_distance, robust_sigma, segment_distance, Plane, Point2, Point3, UnitVector3,
+    Vector3,
 };
+use crate::spatial::CellGrid;
 use nalgebra::{Matrix3, SymmetricEigen};
 
 /// Tuning of the measurement; the defaults suit 1–2 cm voxel clouds with a few mm of noise.
@@ -104,9 +106,7 @@ pub fn fit_plane(points: &[Point3<f64>], orient: &UnitVector3<f64>) -> Option<Pl
             .iter()
             .map(|p| fit.plane.signed_distance(p).abs())
             .collect();
-        r.sort_by(f64::total_cmp);
-        let mad = r[r.len() / 2] * 1.4826;
-        let cut = (3.0 * mad).max(0.002);
+        let cut = (3.0 * robust_sigma(&mut r)).max(0.002);
         let next: Vec<Point3<f64>> = keep
             .iter()
             .copied()
@@ -128,11 +128,9 @@ pub fn fixed_normal_fit(points: &[Point3<f64>], normal: UnitVector3<f64>) -> Opt
         return None;
     }
     let mut h: Vec<f64> = points.iter().map(|p| normal.dot(&p.coords)).collect();
-    h.sort_by(f64::total_cmp);
-    let med = h[h.len() / 2];
-    let mut dev: Vec<f64> = h.iter().map(|x| (x - med).abs()).collect();
-    dev.sort_by(f64::total_cmp);
-    let cut = (3.0 * 1.4826 * dev[dev.len() / 2]).max(0.002);
+    let med = median(&mut h);
+    let mut dev: Vec<f64> = h.iter().map(|x| x - med).collect();
+    let cut = (3.0 * robust_sigma(&mut dev)).max(0.002);
     let keep: Vec<&Point3<f64>> = points
         .iter()
         .filter(|p| (normal.dot(&p.coords) - med).abs() <= cut)
@@ -690,11 +688,10 @@ const PATCH_REACH: f64 = 0.1;
 /// but each of those still overlaps the design polygon. With no patch near, all are kept.
 fn near_patches(s: &Surface, pts: Vec<Point2<f64>>, spacing: f64) -> Vec<Point2<f64>> {
     let cell = (2.5 * spacing).max(0.03);
-    let key = |p: &Point2<f64>| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
-    let mut cells: std::collections::HashMap<(i64, i64), usize> = std::collections::HashMap::new();
+    let mut cells: CellGrid<2, usize> = CellGrid::new(cell);
     for p in &pts {
         let n = cells.len();
-        cells.entry(key(p)).or_insert(n);
+        cells.entry(cells.key([p.x, p.y])).or_insert(n);
     }
     // Union-find over occupied cells, 8-connected.
     let mut parent: Vec<usize> = (0..cells.len()).collect();
@@ -705,9 +702,9 @@ fn near_patches(s: &Surface, pts: Vec<Point2<f64>>, spacing: f64) -> Vec<Point2<
         }
         i
     }
-    for (&(x, y), &i) in &cells {
+    for (&[x, y], &i) in cells.iter() {
         for (dx, dy) in [(1, 0), (0, 1), (1, 1), (1, -1)] {
-            if let Some(&j) = cells.get(&(x + dx, y + dy)) {
+            if let Some(&j) = cells.get(&[x + dx, y + dy]) {
                 let (a, b) = (find(&mut parent, i), find(&mut parent, j));
                 if a != b {
                     parent[a.max(b)] = a.min(b);
@@ -716,7 +713,7 @@ fn near_patches(s: &Surface, pts: Vec<Point2<f64>>, spacing: f64) -> Vec<Point2<
         }
     }
     let mut near = vec![false; cells.len()];
-    for (&(x, y), &i) in &cells {
+    for (&[x, y], &i) in cells.iter() {
         let root = find(&mut parent, i);
         if near[root] {
             continue;
@@ -732,7 +729,7 @@ fn near_patches(s: &Surface, pts: Vec<Point2<f64>>, spacing: f64) -> Vec<Point2<
     pts.into_iter()
         .filter(|p| {
             cells
-                .get(&key(p))
+                .get(&cells.key([p.x, p.y]))
                 .is_some_and(|&i| near[find(&mut parent, i)])
         })
         .collect()

@@ -3,13 +3,10 @@
 //! [`voxel::VoxelGrid`] is the streaming stage (fed chunk by chunk while the scan is read);
 //! [`clean`] runs the whole-cloud stages on its output.
 
-mod grid;
-pub mod knn;
 pub mod normals;
 pub mod outliers;
 pub mod voxel;
 
-pub use knn::Knn;
 pub use voxel::VoxelGrid;
 
 use crate::cloud::PointCloud;
@@ -161,7 +158,7 @@ mod tests {
         let (_, _, kept) =
             outliers::remove_outliers_keeping_neighbours(cloud, opts.sor_k, opts.sor_sigma, 18);
         let kept = kept.unwrap();
-        let tree = Knn::new(&plain.positions);
+        let tree = crate::spatial::Knn::new(&plain.positions);
         for k in [16, 40] {
             for (i, p) in plain.positions.iter().enumerate().step_by(7) {
                 let want: Vec<usize> = tree.nearest_k(p, k).into_iter().map(|x| x.0).collect();

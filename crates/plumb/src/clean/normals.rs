@@ -4,7 +4,7 @@
 //! is only a default: matching and registration compare normals by |cos|, so a wrong sign on
 //! an interior face does no harm.
 
-use super::knn::Knn;
+use crate::spatial::Knn;
 use crate::geom::{Matrix3, Point3, Vector3};
 use nalgebra::SymmetricEigen;
 

@@ -1,6 +1,6 @@
 //! Statistical outlier removal: drop points whose mean neighbour distance is unusually large.
 
-use super::knn::Knn;
+use crate::spatial::Knn;
 use crate::cloud::PointCloud;
 use crate::geom::Point3;
 use std::sync::atomic::{AtomicU32, Ordering};

@@ -35,7 +35,7 @@
 use super::{Design, Surface};
 use crate::geom::{Aabb, PlaneFrame, Point2, Point3, UnitVector3, Vector3};
 use crate::mesh::{triangulate_face, Mesh};
-use crate::spatial::{max_dot, min_dot, BoxTree};
+use crate::spatial::{max_dot, min_dot, BoxTree, CellGrid};
 use geo::algorithm::bool_ops::FillRule;
 use geo::{Area, BooleanOps, Centroid, Coord, LineString, MultiPolygon, Polygon};
 use serde::Serialize;
@@ -492,8 +492,7 @@ fn facing_pairs(
 /// Unit normals bucketed on a grid whose cells are as wide as the chord of the coplanar angle:
 /// every normal within that angle of a query lies in the 27 cells around the query's cell.
 struct NormalGrid {
-    cell: f64,
-    cells: HashMap<[i64; 3], Vec<usize>>,
+    cells: CellGrid<3, Vec<usize>>,
 }
 
 impl NormalGrid {
@@ -504,27 +503,18 @@ impl NormalGrid {
         let chord = (2.0 - 2.0 * cos_tol).max(0.0).sqrt();
         let cell = chord * 1.01 + 1e-6;
         cell.is_finite().then(|| NormalGrid {
-            cell,
-            cells: HashMap::new(),
+            cells: CellGrid::new(cell),
         })
     }
 
-    fn key(&self, n: &Vector3<f64>) -> [i64; 3] {
-        [0, 1, 2].map(|a| (n[a] / self.cell).floor() as i64)
-    }
-
     fn insert(&mut self, n: &Vector3<f64>, id: usize) {
-        let k = self.key(n);
-        self.cells.entry(k).or_default().push(id);
+        self.cells.push((*n).into(), id);
     }
 
     /// Ids of the normals in the 27 cells around `n` (a superset of those within the angle).
     fn near<'a>(&'a self, n: &Vector3<f64>) -> impl Iterator<Item = usize> + 'a {
-        let k = self.key(n);
-        (0..27).flat_map(move |d: i64| {
-            let c = [k[0] + d % 3 - 1, k[1] + (d / 3) % 3 - 1, k[2] + d / 9 - 1];
-            self.cells.get(&c).into_iter().flatten().copied()
-        })
+        let k = self.cells.key((*n).into());
+        self.cells.around(k, 1).flat_map(|(_, ids)| ids.iter().copied())
     }
 }
 

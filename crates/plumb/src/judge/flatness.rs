@@ -11,7 +11,7 @@
 use super::rules::interpolate;
 use super::{judge_deviation, Verdict};
 use crate::design::Surface;
-use crate::geom::{Point2, Point3};
+use crate::geom::{median, robust_sigma, Point2, Point3};
 use serde::Serialize;
 
 /// Straightedge lengths of DIN 18202 Table 3, metres.
@@ -244,22 +244,13 @@ fn noise_sigma(profiles: &[Profile], cell: f64) -> f64 {
     if d2.is_empty() {
         return 0.0;
     }
-    1.4826 * median(&mut d2) / 6f64.sqrt()
+    robust_sigma(&mut d2) / 6f64.sqrt()
 }
 
 fn range(it: impl Iterator<Item = f64>) -> (f64, f64) {
     it.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
         (lo.min(x), hi.max(x))
     })
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    let m = v.len() / 2;
-    v.select_nth_unstable_by(m, f64::total_cmp);
-    v[m]
 }
 
 #[cfg(test)]

@@ -2,7 +2,7 @@
 //! azimuth histograms, and a translation per candidate from plane-offset histograms.
 
 use super::target::Target;
-use crate::geom::{Matrix3, Point3, Rotation3, UnitQuaternion, Vector3};
+use crate::geom::{faces_up, Matrix3, Point3, Rotation3, UnitQuaternion, Vector3};
 use nalgebra::SymmetricEigen;
 
 /// Normals with |z| below this count as walls (near-horizontal normals).
@@ -41,7 +41,7 @@ fn wall_up(normals: &[Vector3<f64>]) -> Option<Vector3<f64>> {
     }
     let u = e.eigenvectors.column(idx[0]).into_owned();
     let u = if u.z < 0.0 { -u } else { u };
-    (u.z > 0.9).then_some(u.normalize())
+    faces_up(&u).then_some(u.normalize())
 }
 
 fn floor_up(normals: &[Vector3<f64>]) -> Option<Vector3<f64>> {

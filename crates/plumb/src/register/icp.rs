@@ -7,7 +7,7 @@
 //! that surfaces built elsewhere (a wall 25 cm off) end up with zero weight.
 
 use super::target::Target;
-use crate::clean::Knn;
+use crate::spatial::Knn;
 use crate::geom::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use nalgebra::{Matrix6, Vector6};
 use rayon::prelude::*;
@@ -110,17 +110,6 @@ pub fn correspond(
         return None;
     }
     Some(((x - q).dot(nq), j))
-}
-
-/// Median of absolute values (0 for an empty slice).
-pub fn median_abs(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.iter_mut().for_each(|x| *x = x.abs());
-    let m = v.len() / 2;
-    v.select_nth_unstable_by(m, |a, b| a.total_cmp(b));
-    v[m]
 }
 
 fn tukey(r: f64, c: f64) -> f64 {
@@ -243,7 +232,7 @@ fn icp_hinted(
         t = step * t;
         t.rotation.renormalize();
         // Next scale: shrink, but not below a few sigmas of the current residual noise.
-        let sigma = 1.4826 * median_abs(&mut total.res);
+        let sigma = crate::geom::robust_sigma(&mut total.res);
         let floor = (p.scale_sigmas * sigma).max(p.scale_floor);
         let at_floor = scale <= floor * 1.000_001;
         if at_floor && w.norm() < p.min_rotation && tau.norm() < p.min_translation {

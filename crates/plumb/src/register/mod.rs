@@ -14,10 +14,10 @@ pub mod target;
 
 pub use target::{sample_surfaces, Target};
 
-use crate::clean::{normals::estimate_normals, Knn};
+use crate::clean::normals::estimate_normals;
 use crate::cloud::PointCloud;
-use crate::geom::{iso_to_rows, Isometry3, Point3, Translation3, Vector3};
-use crate::occupancy::Occupancy;
+use crate::geom::{faces_up, iso_to_rows, Isometry3, Point3, Translation3, Vector3};
+use crate::spatial::{CellGrid, Knn, Occupancy};
 use crate::{Error, Result};
 use icp::{correspond, icp, inlier_stats, Gate, IcpParams};
 use serde::{Serialize, Serializer};
@@ -419,8 +419,7 @@ const GROUND_SAMPLES: usize = 50;
 /// within 30 cm of the level below which 5 % of all upward-facing design samples lie (so a
 /// stray footing face cannot set it).
 struct Ground {
-    cell: f64,
-    z: std::collections::HashMap<(i64, i64), f64>,
+    z: CellGrid<2, f64>,
 }
 
 impl Ground {
@@ -430,7 +429,7 @@ impl Ground {
             .points
             .iter()
             .zip(&target.normals)
-            .filter(|(_, n)| n.z > 0.95)
+            .filter(|(_, n)| faces_up(n))
             .map(|(p, _)| p)
             .collect();
         let mut z: Vec<f64> = up.iter().map(|p| p.z).collect();
@@ -440,24 +439,17 @@ impl Ground {
         let k = z.len() / 20;
         let (_, low, _) = z.select_nth_unstable_by(k, f64::total_cmp);
         let top = *low + 0.3;
-        let mut grid = std::collections::HashMap::new();
+        let mut grid = CellGrid::new(CELL);
         for p in up.into_iter().filter(|p| p.z <= top) {
-            let c = grid.entry(Self::key(p, CELL)).or_insert(p.z);
+            let c = grid.entry(grid.key([p.x, p.y])).or_insert(p.z);
             *c = c.min(p.z);
         }
-        Some(Ground {
-            cell: CELL,
-            z: grid,
-        })
-    }
-
-    fn key(p: &Point3<f64>, cell: f64) -> (i64, i64) {
-        ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64)
+        Some(Ground { z: grid })
     }
 
     /// Design height of the ground floor under `p`, if any.
     fn level(&self, p: &Point3<f64>) -> Option<f64> {
-        self.z.get(&Self::key(p, self.cell)).copied()
+        self.z.get(&self.z.key([p.x, p.y])).copied()
     }
 }
 

@@ -3,7 +3,7 @@
 //! design surfaces triangulated, holes kept, coloured by verdict).
 
 use super::{Report, Status, SurfaceReport};
-use crate::clean::knn::Knn;
+use crate::spatial::Knn;
 use crate::design::Surface;
 use crate::error::Result;
 use crate::geom::{Point2, Point3};

@@ -8,10 +8,8 @@
 
 use crate::cloud::PointCloud;
 use crate::geom::{Matrix3, Plane, Point3, UnitVector3, Vector3};
-use crate::occupancy::Occupancy;
+use crate::spatial::{CellGrid, Occupancy, PackedGrid};
 use rayon::prelude::*;
-use std::collections::{HashMap, HashSet};
-use std::hash::{BuildHasherDefault, Hasher};
 
 /// Parameters of [`grow_regions`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -59,123 +57,6 @@ pub struct Region {
     pub facing: Option<f64>,
 }
 
-/// Multiply-xorshift hasher for packed cell keys: std's SipHash dominated the neighbour queries.
-#[derive(Default)]
-pub(crate) struct KeyHasher(u64);
-
-impl Hasher for KeyHasher {
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(self.0 ^ u64::from(b));
-        }
-    }
-    fn write_u64(&mut self, k: u64) {
-        let h = (self.0 ^ k).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        self.0 = h ^ (h >> 29);
-    }
-    fn finish(&self) -> u64 {
-        self.0
-    }
-}
-
-pub(crate) type KeyMap<V> = HashMap<u64, V, BuildHasherDefault<KeyHasher>>;
-pub(crate) type KeySet = HashSet<u64, BuildHasherDefault<KeyHasher>>;
-
-/// Uniform hash grid over the points with cells of the search radius: a radius query reads the
-/// 27 cells around the query; surface data leaves most cells empty, so a hash beats an array.
-pub(crate) struct Grid3 {
-    cell: f64,
-    origin: Point3<f64>,
-    cells: KeyMap<(u32, u32)>,
-    /// Point indices sorted by cell.
-    order: Vec<u32>,
-    /// Positions relative to `origin`, in `order` (f32 is safe after the shift).
-    local: Vec<[f32; 3]>,
-}
-
-fn pack(c: [i64; 3]) -> u64 {
-    // 21 bits per axis: 2 M cells, i.e. 100 km at 5 cm.
-    let m = (1u64 << 21) - 1;
-    ((c[0] as u64) & m) | (((c[1] as u64) & m) << 21) | (((c[2] as u64) & m) << 42)
-}
-
-impl Grid3 {
-    /// Builds the grid; `cell` must be > 0.
-    pub(crate) fn new(points: &[Point3<f64>], cell: f64) -> Grid3 {
-        let origin = points
-            .iter()
-            .fold(Point3::from([f64::INFINITY; 3]), |a, p| a.inf(p));
-        let origin = if points.is_empty() {
-            Point3::origin()
-        } else {
-            origin
-        };
-        let mut keyed: Vec<(u64, u32)> = points
-            .iter()
-            .enumerate()
-            .map(|(i, p)| (pack(Self::coords(origin, cell, p)), i as u32))
-            .collect();
-        keyed.par_sort_unstable();
-        let mut cells = KeyMap::default();
-        let mut start = 0usize;
-        for i in 1..=keyed.len() {
-            if i == keyed.len() || keyed[i].0 != keyed[start].0 {
-                cells.insert(keyed[start].0, (start as u32, i as u32));
-                start = i;
-            }
-        }
-        let order: Vec<u32> = keyed.iter().map(|k| k.1).collect();
-        let local = order
-            .iter()
-            .map(|&i| {
-                let d = points[i as usize] - origin;
-                [d.x as f32, d.y as f32, d.z as f32]
-            })
-            .collect();
-        Grid3 {
-            cell,
-            origin,
-            cells,
-            order,
-            local,
-        }
-    }
-
-    fn coords(origin: Point3<f64>, cell: f64, p: &Point3<f64>) -> [i64; 3] {
-        let d = (p - origin) / cell;
-        [d.x.floor() as i64, d.y.floor() as i64, d.z.floor() as i64]
-    }
-
-    /// Calls `f(index, squared distance)` for every point within `r` (≤ cell) of `p`.
-    pub(crate) fn for_each_within(&self, p: &Point3<f64>, r: f64, mut f: impl FnMut(u32, f32)) {
-        let c = Self::coords(self.origin, self.cell, p);
-        let d = p - self.origin;
-        let q = [d.x as f32, d.y as f32, d.z as f32];
-        let r2 = (r * r) as f32;
-        for dz in -1..=1 {
-            for dy in -1..=1 {
-                for dx in -1..=1 {
-                    let key = [c[0] + dx, c[1] + dy, c[2] + dz];
-                    if key.iter().any(|&k| k < 0) {
-                        continue;
-                    }
-                    let Some(&(a, b)) = self.cells.get(&pack(key)) else {
-                        continue;
-                    };
-                    for j in a as usize..b as usize {
-                        let l = self.local[j];
-                        let e = [l[0] - q[0], l[1] - q[1], l[2] - q[2]];
-                        let d2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
-                        if d2 <= r2 {
-                            f(self.order[j], d2);
-                        }
-                    }
-                }
-            }
-        }
-    }
-}
-
 /// Per-point PCA result.
 #[derive(Debug, Clone, Copy)]
 struct LocalShape {
@@ -207,7 +88,7 @@ fn plane_of_covariance(cov: Matrix3<f64>) -> (Vector3<f64>, f64) {
 /// Fewer neighbours than this cannot give a trustworthy plane.
 const MIN_NEIGHBOURS: usize = 6;
 
-fn local_shapes(cloud: &PointCloud, grid: &Grid3, radius: f64) -> Vec<LocalShape> {
+fn local_shapes(cloud: &PointCloud, grid: &PackedGrid, radius: f64) -> Vec<LocalShape> {
     cloud
         .positions
         .par_iter()
@@ -311,7 +192,7 @@ impl Moments {
 
 struct Grower<'a> {
     cloud: &'a PointCloud,
-    grid: &'a Grid3,
+    grid: &'a PackedGrid,
     normals: &'a [Vector3<f64>],
     reliable: &'a [bool],
     cos_max: f64,
@@ -372,7 +253,7 @@ pub fn grow_regions(cloud: &PointCloud, opts: &RegionOptions) -> Vec<Region> {
     if n == 0 || opts.radius <= 0.0 || !opts.radius.is_finite() {
         return Vec::new();
     }
-    let grid = Grid3::new(&cloud.positions, opts.radius);
+    let grid = PackedGrid::new(&cloud.positions, opts.radius);
     let shapes = local_shapes(cloud, &grid, opts.radius);
     let spacing = spacing_from_counts(&shapes, opts.radius);
     let given = cloud.normals.len() == n;
@@ -549,12 +430,11 @@ fn orient(n: Vector3<f64>, summed: Option<Vector3<f64>>) -> Vector3<f64> {
 /// Area as occupied cells of an in-plane grid: robust to holes (occlusion) and point density.
 fn grid_area(pos: &[Point3<f64>], pts: &[u32], plane: &Plane, c: &Point3<f64>, cell: f64) -> f64 {
     let [u, v] = crate::geom::surface_axes(&plane.normal);
-    let mut occ = KeySet::default();
+    let mut occ: CellGrid<2, ()> = CellGrid::new(cell);
     for &i in pts {
         let d = pos[i as usize] - c;
-        let a = (d.dot(&u) / cell).floor() as i64;
-        let b = (d.dot(&v) / cell).floor() as i64;
-        occ.insert(pack([a + (1 << 20), b + (1 << 20), 0]));
+        let k = occ.key([d.dot(&u), d.dot(&v)]);
+        occ.entry(k).or_insert(());
     }
     occ.len() as f64 * cell * cell
 }

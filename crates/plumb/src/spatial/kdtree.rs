@@ -323,7 +323,7 @@ impl Knn {
         if self.ids.iter().any(|&i| i as usize >= points.len()) {
             return self.map_each(points, k, &f);
         }
-        if let Some(out) = super::grid::map_self_knn(self, points, k, &f) {
+        if let Some(out) = super::knn_block::map_self_knn(self, points, k, &f) {
             return out;
         }
         self.map_self_tree(points, k, f)

@@ -2,14 +2,13 @@
 //! it answers for several stages: which side of a scanned sheet is open space.
 
 use crate::cloud::PointCloud;
-use crate::geom::{Point3, Vector3};
-use std::collections::HashMap;
+use crate::geom::{is_level, Point3, Vector3};
+use super::CellGrid;
 
 /// Per cell, the distinct directions of its points' normals (sign-folded: PCA normals have
 /// none), so that a probe counts only on a face parallel to the one it looks for.
 pub(crate) struct Occupancy {
-    cell: f64,
-    cells: HashMap<[i64; 3], Vec<[i8; 3]>>,
+    cells: CellGrid<3, Vec<[i8; 3]>>,
 }
 
 impl Occupancy {
@@ -24,7 +23,7 @@ impl Occupancy {
         normals: &[Vector3<f64>],
         cell: f64,
     ) -> Self {
-        let mut cells: HashMap<[i64; 3], Vec<[i8; 3]>> = HashMap::new();
+        let mut cells: CellGrid<3, Vec<[i8; 3]>> = CellGrid::new(cell);
         let have_normals = normals.len() == positions.len();
         for (i, p) in positions.iter().enumerate() {
             let q = if have_normals {
@@ -32,23 +31,23 @@ impl Occupancy {
             } else {
                 [0, 0, 0]
             };
-            let list = cells.entry(key(p, cell)).or_default();
+            let list = cells.at(cells.key(p.coords.into()));
             if list.len() < 6 && !list.iter().any(|o| folded_cos(o, &q) > 0.97) {
                 list.push(q);
             }
         }
-        Occupancy { cell, cells }
+        Occupancy { cells }
     }
 
     /// Cell edge, m.
     pub(crate) fn cell(&self) -> f64 {
-        self.cell
+        self.cells.cell()
     }
 
     /// True when the cell of `p` holds a point on a face parallel to `n` (within 25°), or a
     /// point without a normal.
     pub(crate) fn hit(&self, p: &Point3<f64>, n: &[i8; 3]) -> bool {
-        self.cells.get(&key(p, self.cell)).is_some_and(|list| {
+        self.cells.get(&self.cells.key(p.coords.into())).is_some_and(|list| {
             list.iter()
                 .any(|o| *o == [0, 0, 0] || folded_cos(o, n) >= 0.9)
         })
@@ -63,8 +62,8 @@ impl Occupancy {
         q: &[i8; 3],
         reach: f64,
     ) -> Option<f64> {
-        let step = self.cell / 2.0;
-        let mut t = 2.0 * self.cell;
+        let step = self.cell() / 2.0;
+        let mut t = 2.0 * self.cell();
         while t <= reach {
             if self.hit(&(p + dir * t), q) {
                 return Some(t);
@@ -92,7 +91,7 @@ impl Occupancy {
         n: &Vector3<f64>,
         reach: f64,
     ) -> Option<f64> {
-        if points.is_empty() || n.z.abs() < HORIZONTAL {
+        if points.is_empty() || !is_level(n) {
             return None;
         }
         let q = quantise(n);
@@ -111,17 +110,6 @@ impl Occupancy {
             None
         }
     }
-}
-
-/// Smallest |vertical component| of a horizontal sheet's normal (about 25°).
-const HORIZONTAL: f64 = 0.9;
-
-fn key(p: &Point3<f64>, cell: f64) -> [i64; 3] {
-    [
-        (p.x / cell).floor() as i64,
-        (p.y / cell).floor() as i64,
-        (p.z / cell).floor() as i64,
-    ]
 }
 
 /// A direction as three signed bytes (the zero vector for no direction).

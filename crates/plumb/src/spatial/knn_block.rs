@@ -6,7 +6,7 @@
 //! brute-force scan, so which one answered never shows in the result. On surface scans the
 //! block proves nearly every point, and its cells are contiguous runs of a sorted array.
 
-use super::knn::Knn;
+use super::kdtree::Knn;
 use crate::geom::Point3;
 use rayon::prelude::*;
 
@@ -205,7 +205,7 @@ where
     T: Send + Default + Clone,
     F: Fn(usize, &[(usize, f64)]) -> T + Sync,
 {
-    if k == 0 || k > super::knn::SMALL_K || tree.len() < k {
+    if k == 0 || k > super::kdtree::SMALL_K || tree.len() < k {
         return None;
     }
     let cell = cell_size(tree, points, k)?;
