@@ -129,126 +129,21 @@ pub struct Building {
 impl Building {
     /// Builds every box from the parameters.
     pub fn new(p: &BuildingParams) -> Building {
-        let (x, y, ym, h, hw) = (
-            p.length_x,
-            p.length_y,
-            p.grid_y_mid,
-            p.height,
-            p.wall_height,
-        );
-        let c = p.column_size / 2.0;
-        let g = c; // grid lines sit half a column in from the outline
-        let (te, tp, bw) = (
-            p.ext_wall_thickness / 2.0,
-            p.partition_thickness / 2.0,
-            p.beam_width / 2.0,
-        );
-        let gx = [g, x - g];
-        let gy = [g, ym, y - g];
-        let mut elements = Vec::new();
-        let mut push = |name: &str, kind, b: IBox| {
-            elements.push(ElementBox {
-                name: name.into(),
-                kind,
-                bounds: b,
-            })
-        };
-        let t = p.slab_thickness;
-        let storeys = usize::from(p.storeys.max(1));
-        // Storey k stands on its own slab; its columns start where the slab's top is.
-        let level = |k: usize| k as f64 * (h + t);
-        let cols = [
-            (gx[0], gy[0]),
-            (gx[1], gy[0]),
-            (gx[1], gy[2]),
-            (gx[0], gy[2]),
-            (gx[0], gy[1]),
-            (gx[1], gy[1]),
-        ];
-        // Wall runs between column faces: (axis along, grid coordinate across, start, end).
-        let runs = [
-            (0, gy[0], gx[0] + c, gx[1] - c),
-            (0, gy[2], gx[0] + c, gx[1] - c),
-            (1, gx[0], gy[0] + c, gy[1] - c),
-            (1, gx[0], gy[1] + c, gy[2] - c),
-            (1, gx[1], gy[0] + c, gy[1] - c),
-            (1, gx[1], gy[1] + c, gy[2] - c),
-        ];
-        let run_box = |axis: usize, across: f64, half: f64, s: f64, e: f64, z: [f64; 2]| {
-            if axis == 0 {
-                IBox::from_m([s, e], [across - half, across + half], z)
-            } else {
-                IBox::from_m([across - half, across + half], [s, e], z)
-            }
-        };
-        for k in 0..storeys {
-            let z0 = level(k);
-            for (i, &(cx, cy)) in cols.iter().enumerate() {
-                let b = IBox::from_m([cx - c, cx + c], [cy - c, cy + c], [z0, z0 + h]);
-                push(&format!("c{}", i + 1 + 6 * k), ElementKind::Column, b);
-            }
-            for (i, &(a, across, s, e)) in runs.iter().enumerate() {
-                let b = run_box(a, across, bw, s, e, [z0 + hw, z0 + h]);
-                push(&format!("b{}", i + 1 + 6 * k), ElementKind::Beam, b);
-            }
-            for (i, &(a, across, s, e)) in runs.iter().enumerate() {
-                let b = run_box(a, across, te, s, e, [z0, z0 + hw]);
-                push(&format!("w{}", i + 1 + 7 * k), ElementKind::Wall, b);
-            }
-            let b = run_box(0, gy[1], tp, gx[0] + c, gx[1] - c, [z0, z0 + hw]);
-            push(&format!("w{}", 7 + 7 * k), ElementKind::Wall, b);
-            let b = IBox::from_m([0.0, x], [0.0, y], [z0 - t, z0]);
-            push(&format!("s{}", k + 1), ElementKind::Slab, b);
-        }
-
-        // Upper storeys repeat the ground storey's openings in their own walls (`w8` is the
-        // `w1` of storey 2), with the storey number appended to the id (`d1_2`).
-        let openings = (0..storeys)
-            .flat_map(|k| p.openings.iter().map(move |o| (k, o)))
-            .filter_map(|(k, o)| {
-                let n: usize = o.wall.strip_prefix('w')?.parse().ok()?;
-                let wall = format!("w{}", n + 7 * k);
-                let host = elements.iter().position(|e| e.name == wall)?;
-                let w = elements[host].bounds;
-                let along = if w.max[0] - w.min[0] >= w.max[1] - w.min[1] {
-                    0
-                } else {
-                    1
-                };
-                let mut b = w;
-                b.min[along] = w.min[along] + to_um(o.offset);
-                b.max[along] = b.min[along] + to_um(o.width);
-                b.min[2] = w.min[2] + to_um(o.sill);
-                b.max[2] = b.min[2] + to_um(o.height);
-                let id = if k == 0 {
-                    o.id.clone()
-                } else {
-                    format!("{}_{}", o.id, k + 1)
-                };
-                Some(OpeningBox {
-                    id,
-                    host,
-                    bounds: b,
-                })
-            })
-            .collect();
-
-        let rooms = (0..storeys)
-            .flat_map(|k| {
-                let z = [level(k), level(k) + h];
-                [
-                    RoomBox {
-                        name: format!("z_in_{}", 2 * k + 1),
-                        bounds: IBox::from_m([g + te, x - g - te], [g + te, ym - tp], z),
-                    },
-                    RoomBox {
-                        name: format!("z_in_{}", 2 * k + 2),
-                        bounds: IBox::from_m([g + te, x - g - te], [ym + tp, y - g - te], z),
-                    },
-                ]
-            })
-            .collect();
-        let top = level(storeys - 1) + h;
+        let d = Dims::of(p);
+        let elements = element_boxes(&d);
+        let openings = opening_boxes(p, &elements, d.storeys);
+        let rooms = room_boxes(&d);
+        let Dims {
+            x,
+            y,
+            h,
+            g,
+            te,
+            t,
+            storeys,
+            ..
+        } = d;
+        let top = d.level(storeys - 1) + h;
         // The exterior walls' outer faces bound the envelope: their faces, recessed 5 cm behind
         // the columns, must test as exterior.
         let envelope = IBox::from_m([g - te, x - g + te], [g - te, y - g + te], [-t, top]);
@@ -319,4 +214,203 @@ impl Building {
             })
             .collect()
     }
+}
+
+/// The measures every box is derived from, metres: outline, mid grid line, heights, half
+/// thicknesses and the storey count.
+#[derive(Clone, Copy)]
+struct Dims {
+    x: f64,
+    y: f64,
+    ym: f64,
+    h: f64,
+    hw: f64,
+    /// Half the column size.
+    c: f64,
+    /// Where the grid lines sit in from the outline.
+    g: f64,
+    te: f64,
+    tp: f64,
+    bw: f64,
+    /// Slab thickness.
+    t: f64,
+    storeys: usize,
+}
+
+impl Dims {
+    fn of(p: &BuildingParams) -> Dims {
+        let (x, y, ym, h, hw) = (
+            p.length_x,
+            p.length_y,
+            p.grid_y_mid,
+            p.height,
+            p.wall_height,
+        );
+        let c = p.column_size / 2.0;
+        let g = c; // grid lines sit half a column in from the outline
+        let (te, tp, bw) = (
+            p.ext_wall_thickness / 2.0,
+            p.partition_thickness / 2.0,
+            p.beam_width / 2.0,
+        );
+        let t = p.slab_thickness;
+        let storeys = usize::from(p.storeys.max(1));
+        Dims {
+            x,
+            y,
+            ym,
+            h,
+            hw,
+            c,
+            g,
+            te,
+            tp,
+            bw,
+            t,
+            storeys,
+        }
+    }
+
+    /// The floor of storey `k`: it stands on its own slab, its columns start at the slab's top.
+    fn level(&self, k: usize) -> f64 {
+        k as f64 * (self.h + self.t)
+    }
+}
+
+/// Columns, beams, walls and the slab of every storey, in the documented order.
+fn element_boxes(d: &Dims) -> Vec<ElementBox> {
+    let Dims {
+        x,
+        y,
+        ym,
+        h,
+        hw,
+        c,
+        g,
+        te,
+        tp,
+        bw,
+        t,
+        storeys,
+    } = *d;
+    let gx = [g, x - g];
+    let gy = [g, ym, y - g];
+    let mut elements = Vec::new();
+    let mut push = |name: &str, kind, b: IBox| {
+        elements.push(ElementBox {
+            name: name.into(),
+            kind,
+            bounds: b,
+        })
+    };
+    let cols = [
+        (gx[0], gy[0]),
+        (gx[1], gy[0]),
+        (gx[1], gy[2]),
+        (gx[0], gy[2]),
+        (gx[0], gy[1]),
+        (gx[1], gy[1]),
+    ];
+    // Wall runs between column faces: (axis along, grid coordinate across, start, end).
+    let runs = [
+        (0, gy[0], gx[0] + c, gx[1] - c),
+        (0, gy[2], gx[0] + c, gx[1] - c),
+        (1, gx[0], gy[0] + c, gy[1] - c),
+        (1, gx[0], gy[1] + c, gy[2] - c),
+        (1, gx[1], gy[0] + c, gy[1] - c),
+        (1, gx[1], gy[1] + c, gy[2] - c),
+    ];
+    let run_box = |axis: usize, across: f64, half: f64, s: f64, e: f64, z: [f64; 2]| {
+        if axis == 0 {
+            IBox::from_m([s, e], [across - half, across + half], z)
+        } else {
+            IBox::from_m([across - half, across + half], [s, e], z)
+        }
+    };
+    for k in 0..storeys {
+        let z0 = d.level(k);
+        for (i, &(cx, cy)) in cols.iter().enumerate() {
+            let b = IBox::from_m([cx - c, cx + c], [cy - c, cy + c], [z0, z0 + h]);
+            push(&format!("c{}", i + 1 + 6 * k), ElementKind::Column, b);
+        }
+        for (i, &(a, across, s, e)) in runs.iter().enumerate() {
+            let b = run_box(a, across, bw, s, e, [z0 + hw, z0 + h]);
+            push(&format!("b{}", i + 1 + 6 * k), ElementKind::Beam, b);
+        }
+        for (i, &(a, across, s, e)) in runs.iter().enumerate() {
+            let b = run_box(a, across, te, s, e, [z0, z0 + hw]);
+            push(&format!("w{}", i + 1 + 7 * k), ElementKind::Wall, b);
+        }
+        let b = run_box(0, gy[1], tp, gx[0] + c, gx[1] - c, [z0, z0 + hw]);
+        push(&format!("w{}", 7 + 7 * k), ElementKind::Wall, b);
+        let b = IBox::from_m([0.0, x], [0.0, y], [z0 - t, z0]);
+        push(&format!("s{}", k + 1), ElementKind::Slab, b);
+    }
+    elements
+}
+
+/// The openings whose host wall exists, cut from their walls.
+///
+/// Upper storeys repeat the ground storey's openings in their own walls (`w8` is the `w1` of
+/// storey 2), with the storey number appended to the id (`d1_2`).
+fn opening_boxes(p: &BuildingParams, elements: &[ElementBox], storeys: usize) -> Vec<OpeningBox> {
+    (0..storeys)
+        .flat_map(|k| p.openings.iter().map(move |o| (k, o)))
+        .filter_map(|(k, o)| {
+            let n: usize = o.wall.strip_prefix('w')?.parse().ok()?;
+            let wall = format!("w{}", n + 7 * k);
+            let host = elements.iter().position(|e| e.name == wall)?;
+            let w = elements[host].bounds;
+            let along = if w.max[0] - w.min[0] >= w.max[1] - w.min[1] {
+                0
+            } else {
+                1
+            };
+            let mut b = w;
+            b.min[along] = w.min[along] + to_um(o.offset);
+            b.max[along] = b.min[along] + to_um(o.width);
+            b.min[2] = w.min[2] + to_um(o.sill);
+            b.max[2] = b.min[2] + to_um(o.height);
+            let id = if k == 0 {
+                o.id.clone()
+            } else {
+                format!("{}_{}", o.id, k + 1)
+            };
+            Some(OpeningBox {
+                id,
+                host,
+                bounds: b,
+            })
+        })
+        .collect()
+}
+
+/// The two rooms of every storey, south then north of the partition.
+fn room_boxes(d: &Dims) -> Vec<RoomBox> {
+    let Dims {
+        x,
+        y,
+        ym,
+        h,
+        g,
+        te,
+        tp,
+        storeys,
+        ..
+    } = *d;
+    (0..storeys)
+        .flat_map(|k| {
+            let z = [d.level(k), d.level(k) + h];
+            [
+                RoomBox {
+                    name: format!("z_in_{}", 2 * k + 1),
+                    bounds: IBox::from_m([g + te, x - g - te], [g + te, ym - tp], z),
+                },
+                RoomBox {
+                    name: format!("z_in_{}", 2 * k + 2),
+                    bounds: IBox::from_m([g + te, x - g - te], [ym + tp, y - g - te], z),
+                },
+            ]
+        })
+        .collect()
 }

@@ -1,8 +1,8 @@
 //! Scores a report against the generator's truth: the acceptance figures of the check.
 
 use super::Truth;
-use plumb::report::{Report, Status};
 use nalgebra::{Matrix4, Point3};
+use plumb::report::{Report, Status};
 use serde::Serialize;
 
 /// How a report compares with the truth.
@@ -74,6 +74,40 @@ fn mat(rows: &[[f64; 4]; 4]) -> Matrix4<f64> {
 /// Pairs report surfaces with truth surfaces (same element, normal within 2.6°, centroid within
 /// 1 mm) and computes the acceptance figures.
 pub fn evaluate(report: &Report, truth: &Truth) -> Evaluation {
+    let pair = pair_surfaces(report, truth);
+    let unpaired = truth
+        .surfaces
+        .iter()
+        .zip(&pair)
+        .filter(|(_, p)| p.is_none())
+        .map(|(t, _)| t.id.clone())
+        .collect();
+    let (rot, tr) = registration_error(report, truth);
+    let mut ev = Evaluation {
+        surfaces: [report.surfaces.len(), truth.surfaces.len()],
+        unpaired,
+        rotation_err_deg: rot,
+        translation_err_m: tr,
+        visible: 0,
+        matched_visible: 0,
+        missed_matches: vec![],
+        exterior_out_of_limits: [report.summary.exterior_out_of_limits, 0],
+        interior_out_of_limits: [report.summary.interior_out_of_limits, 0],
+        false_alarms: vec![],
+        misses: vec![],
+        abstained: vec![],
+        mean_dim_err_m: 0.0,
+        max_dim_err: (0.0, String::new()),
+        sides_compared: 0,
+        compliant: [report.summary.compliant, truth.summary.compliant],
+        verdict: report.summary.verdict,
+    };
+    score_surfaces(&mut ev, report, truth, &pair);
+    ev
+}
+
+/// For each truth surface, the report surface paired with it (each report surface used once).
+fn pair_surfaces(report: &Report, truth: &Truth) -> Vec<Option<usize>> {
     let mut pair: Vec<Option<usize>> = vec![None; truth.surfaces.len()];
     let mut used = vec![false; report.surfaces.len()];
     for (ti, t) in truth.surfaces.iter().enumerate() {
@@ -104,14 +138,12 @@ pub fn evaluate(report: &Report, truth: &Truth) -> Evaluation {
             pair[ti] = Some(i);
         }
     }
-    let unpaired = truth
-        .surfaces
-        .iter()
-        .zip(&pair)
-        .filter(|(_, p)| p.is_none())
-        .map(|(t, _)| t.id.clone())
-        .collect();
+    pair
+}
 
+/// The registration's rotation error (degrees) and the largest displacement of the design's
+/// bounding-box corners (m) against the truth pose; NaN when the truth has no pose.
+fn registration_error(report: &Report, truth: &Truth) -> (f64, f64) {
     let (mut rot, mut tr) = (f64::NAN, f64::NAN);
     if let Some(tt) = &truth.scan_to_design {
         let e = mat(&report.registration.transform)
@@ -143,28 +175,14 @@ pub fn evaluate(report: &Report, truth: &Truth) -> Evaluation {
             tr = f64::max(tr, (q - p).norm());
         }
     }
+    (rot, tr)
+}
 
-    let mut ev = Evaluation {
-        surfaces: [report.surfaces.len(), truth.surfaces.len()],
-        unpaired,
-        rotation_err_deg: rot,
-        translation_err_m: tr,
-        visible: 0,
-        matched_visible: 0,
-        missed_matches: vec![],
-        exterior_out_of_limits: [report.summary.exterior_out_of_limits, 0],
-        interior_out_of_limits: [report.summary.interior_out_of_limits, 0],
-        false_alarms: vec![],
-        misses: vec![],
-        abstained: vec![],
-        mean_dim_err_m: 0.0,
-        max_dim_err: (0.0, String::new()),
-        sides_compared: 0,
-        compliant: [report.summary.compliant, truth.summary.compliant],
-        verdict: report.summary.verdict,
-    };
+/// The per-surface figures: out-of-limits counts of the truth, visibility and matching,
+/// false alarms, misses, abstentions, and the built-dimension errors.
+fn score_surfaces(ev: &mut Evaluation, report: &Report, truth: &Truth, pair: &[Option<usize>]) {
     let mut err_sum = 0.0;
-    for (t, p) in truth.surfaces.iter().zip(&pair) {
+    for (t, p) in truth.surfaces.iter().zip(pair) {
         let built = t.built_dims.is_some();
         if built && t.foul > 0 {
             match t.zone_kind.as_deref() {
@@ -218,7 +236,6 @@ pub fn evaluate(report: &Report, truth: &Truth) -> Evaluation {
     if ev.sides_compared > 0 {
         ev.mean_dim_err_m = err_sum / ev.sides_compared as f64;
     }
-    ev
 }
 
 /// How far a deviation lies beyond the nearer of the two greek-nok limits (negative: within).

@@ -4,7 +4,7 @@
 use super::building::Building;
 use super::grid::{axis_normal, plane_axes};
 use super::pose::Pose;
-use super::truth::visible_skin;
+use super::truth::{visible_skin, SkinSurface};
 use plumb::geom::{iso_to_rows, Aabb, Point3, Vector3};
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
@@ -285,138 +285,41 @@ pub fn sample_scan(built: &Building, pose: &Pose, opts: &ScanOptions) -> Sampled
         .stations
         .clone()
         .unwrap_or_else(|| default_stations(built));
-
-    let mut rects = Vec::new();
-    for (i, s) in skin.iter().enumerate() {
-        rects.extend(s.rects.iter().map(|&r| SRect {
-            axis: s.axis,
-            sign: s.sign,
-            plane: s.plane,
-            r,
-            source: i as u32,
-        }));
-    }
-    for (_, b) in &clutter {
-        box_rects(b, SRC_CLUTTER, &mut rects);
-    }
-    let env = built.outline.aabb();
-    if opts.ground {
-        let (x0, x1, y0, y1, z) = (env.min.x, env.max.x, env.min.y, env.max.y, env.min.z);
-        for r in [
-            [[x0 - 4.0, x1 + 4.0], [y0 - 4.0, y0]],
-            [[x0 - 4.0, x1 + 4.0], [y1, y1 + 4.0]],
-            [[x0 - 4.0, x0], [y0, y1]],
-            [[x1, x1 + 4.0], [y0, y1]],
-        ] {
-            rects.push(SRect {
-                axis: 2,
-                sign: 1,
-                plane: z,
-                r,
-                source: SRC_GROUND,
-            });
-        }
-    }
-    let mut cdf = Vec::with_capacity(rects.len());
-    let mut acc = 0.0;
-    for r in &rects {
-        acc += (r.r[0][1] - r.r[0][0]) * (r.r[1][1] - r.r[1][0]);
-        cdf.push(acc);
-    }
-
-    let mut blockers: Vec<Blocker> = built
-        .elements
-        .iter()
-        .enumerate()
-        .map(|(i, e)| Blocker {
-            bbox: e.bounds.aabb(),
-            holes: built
-                .openings
-                .iter()
-                .filter(|o| o.host == i)
-                .map(|o| o.bounds.aabb())
-                .collect(),
-        })
-        .collect();
-    blockers.extend(clutter.iter().map(|(_, b)| Blocker {
-        bbox: *b,
-        holes: Vec::new(),
-    }));
+    let rects = scanned_rects(built, &skin, &clutter, opts.ground);
+    let cdf = area_cdf(&rects);
+    let blockers = blockers(built, &clutter);
 
     let mut rng = SmallRng::seed_from_u64(opts.seed);
-    let mut drawn_per = vec![0usize; skin.len()];
-    let mut kept: Vec<Sample> = Vec::with_capacity(opts.target_points);
     let mut counts = ScanCounts::default();
-    const BLOCK: usize = 32_768;
-    let max_draw = opts.target_points.saturating_mul(50).max(BLOCK);
-    while !rects.is_empty() && kept.len() < opts.target_points && counts.drawn < max_draw {
-        let block: Vec<Sample> = (0..BLOCK).map(|_| draw(&rects, &cdf, &mut rng)).collect();
-        let vis: Vec<bool> = block
-            .par_iter()
-            .map(|s| visible(s, &stations, &blockers))
-            .collect();
-        for (s, v) in block.into_iter().zip(vis) {
-            if kept.len() >= opts.target_points {
-                break;
-            }
-            counts.drawn += 1;
-            if let Some(d) = drawn_per.get_mut(s.source as usize) {
-                *d += 1;
-            }
-            if v {
-                kept.push(s);
-            }
-        }
-    }
+    let sight = Sight {
+        rects: &rects,
+        cdf: &cdf,
+        stations: &stations,
+        blockers: &blockers,
+    };
+    let (kept, drawn_per) = draw_visible(
+        &sight,
+        skin.len(),
+        opts.target_points,
+        &mut rng,
+        &mut counts,
+    );
     counts.visible = kept.len();
 
     let alive = extra_occlusion(&kept, opts.extra_occlusion, &mut rng);
-    let mut kept_per = vec![0usize; skin.len()];
-    let mut positions = Vec::with_capacity(kept.len() + kept.len() / 50);
-    let mut source = Vec::with_capacity(positions.capacity());
-    for (s, _) in kept.iter().zip(&alive).filter(|(_, &a)| a) {
-        match s.source {
-            SRC_CLUTTER => counts.clutter += 1,
-            SRC_GROUND => counts.ground += 1,
-            i => {
-                counts.skin += 1;
-                if let Some(k) = kept_per.get_mut(i as usize) {
-                    *k += 1;
-                }
-            }
-        }
-        positions.push(s.p);
-        source.push(s.source);
-    }
+    let (mut positions, mut source, kept_per) = surviving(&kept, &alive, skin.len(), &mut counts);
     counts.occluded_extra = counts.visible - positions.len();
 
-    if opts.noise_sigma > 0.0 {
-        if let Ok(nd) = Normal::new(0.0, opts.noise_sigma) {
-            for p in &mut positions {
-                *p += Vector3::new(
-                    nd.sample(&mut rng),
-                    nd.sample(&mut rng),
-                    nd.sample(&mut rng),
-                );
-            }
-        }
-    }
+    add_noise(&mut positions, opts.noise_sigma, &mut rng);
     let f = opts.outlier_fraction.clamp(0.0, 0.9);
     counts.outliers = ((positions.len() as f64) * f / (1.0 - f)).round() as usize;
-    let ob = built
-        .elements
-        .iter()
-        .fold(Aabb::empty(), |a, e| a.union(&e.bounds.aabb()))
-        .inflated(1.0);
-    for _ in 0..counts.outliers {
-        let p = Point3::from(
-            ob.min.coords
-                + ob.size()
-                    .component_mul(&Vector3::new(rng.random(), rng.random(), rng.random())),
-        );
-        positions.push(p);
-        source.push(SRC_OUTLIER);
-    }
+    add_outliers(
+        built,
+        counts.outliers,
+        &mut positions,
+        &mut source,
+        &mut rng,
+    );
     counts.total = positions.len();
 
     let iso = pose.design_to_scan();
@@ -435,6 +338,190 @@ pub fn sample_scan(built: &Building, pose: &Pose, opts: &ScanOptions) -> Sampled
         counts,
         scan_to_design: iso_to_rows(&pose.scan_to_design()),
         stations,
+    }
+}
+
+/// Every rectangle a sample may fall on: the skin, the clutter boxes' faces and, with
+/// `ground`, a 4 m apron of ground around the building.
+fn scanned_rects(
+    built: &Building,
+    skin: &[SkinSurface],
+    clutter: &[(String, Aabb)],
+    ground: bool,
+) -> Vec<SRect> {
+    let mut rects = Vec::new();
+    for (i, s) in skin.iter().enumerate() {
+        rects.extend(s.rects.iter().map(|&r| SRect {
+            axis: s.axis,
+            sign: s.sign,
+            plane: s.plane,
+            r,
+            source: i as u32,
+        }));
+    }
+    for (_, b) in clutter {
+        box_rects(b, SRC_CLUTTER, &mut rects);
+    }
+    let env = built.outline.aabb();
+    if ground {
+        let (x0, x1, y0, y1, z) = (env.min.x, env.max.x, env.min.y, env.max.y, env.min.z);
+        for r in [
+            [[x0 - 4.0, x1 + 4.0], [y0 - 4.0, y0]],
+            [[x0 - 4.0, x1 + 4.0], [y1, y1 + 4.0]],
+            [[x0 - 4.0, x0], [y0, y1]],
+            [[x1, x1 + 4.0], [y0, y1]],
+        ] {
+            rects.push(SRect {
+                axis: 2,
+                sign: 1,
+                plane: z,
+                r,
+                source: SRC_GROUND,
+            });
+        }
+    }
+    rects
+}
+
+/// The running sum of the rectangles' areas, so a draw picks a rectangle by area.
+fn area_cdf(rects: &[SRect]) -> Vec<f64> {
+    let mut cdf = Vec::with_capacity(rects.len());
+    let mut acc = 0.0;
+    for r in rects {
+        acc += (r.r[0][1] - r.r[0][0]) * (r.r[1][1] - r.r[1][0]);
+        cdf.push(acc);
+    }
+    cdf
+}
+
+/// What stops a line of sight: every element (minus its openings) and the clutter boxes.
+fn blockers(built: &Building, clutter: &[(String, Aabb)]) -> Vec<Blocker> {
+    let mut blockers: Vec<Blocker> = built
+        .elements
+        .iter()
+        .enumerate()
+        .map(|(i, e)| Blocker {
+            bbox: e.bounds.aabb(),
+            holes: built
+                .openings
+                .iter()
+                .filter(|o| o.host == i)
+                .map(|o| o.bounds.aabb())
+                .collect(),
+        })
+        .collect();
+    blockers.extend(clutter.iter().map(|(_, b)| Blocker {
+        bbox: *b,
+        holes: Vec::new(),
+    }));
+    blockers
+}
+
+/// The scene a sample is drawn from and seen in.
+struct Sight<'a> {
+    rects: &'a [SRect],
+    cdf: &'a [f64],
+    stations: &'a [Point3<f64>],
+    blockers: &'a [Blocker],
+}
+
+/// Draws samples in blocks until `target` are visible from a station (or the draw budget is
+/// spent); also returns how many were drawn on each of the `skins` skin surfaces.
+fn draw_visible(
+    sight: &Sight,
+    skins: usize,
+    target: usize,
+    rng: &mut SmallRng,
+    counts: &mut ScanCounts,
+) -> (Vec<Sample>, Vec<usize>) {
+    let mut drawn_per = vec![0usize; skins];
+    let mut kept: Vec<Sample> = Vec::with_capacity(target);
+    const BLOCK: usize = 32_768;
+    let max_draw = target.saturating_mul(50).max(BLOCK);
+    while !sight.rects.is_empty() && kept.len() < target && counts.drawn < max_draw {
+        let block: Vec<Sample> = (0..BLOCK)
+            .map(|_| draw(sight.rects, sight.cdf, rng))
+            .collect();
+        let vis: Vec<bool> = block
+            .par_iter()
+            .map(|s| visible(s, sight.stations, sight.blockers))
+            .collect();
+        for (s, v) in block.into_iter().zip(vis) {
+            if kept.len() >= target {
+                break;
+            }
+            counts.drawn += 1;
+            if let Some(d) = drawn_per.get_mut(s.source as usize) {
+                *d += 1;
+            }
+            if v {
+                kept.push(s);
+            }
+        }
+    }
+    (kept, drawn_per)
+}
+
+/// The positions and sources of the samples still `alive`, counted by source; also returns
+/// how many were kept on each of the `skins` skin surfaces.
+fn surviving(
+    kept: &[Sample],
+    alive: &[bool],
+    skins: usize,
+    counts: &mut ScanCounts,
+) -> (Vec<Point3<f64>>, Vec<u32>, Vec<usize>) {
+    let mut kept_per = vec![0usize; skins];
+    let mut positions = Vec::with_capacity(kept.len() + kept.len() / 50);
+    let mut source = Vec::with_capacity(positions.capacity());
+    for (s, _) in kept.iter().zip(alive).filter(|(_, &a)| a) {
+        match s.source {
+            SRC_CLUTTER => counts.clutter += 1,
+            SRC_GROUND => counts.ground += 1,
+            i => {
+                counts.skin += 1;
+                if let Some(k) = kept_per.get_mut(i as usize) {
+                    *k += 1;
+                }
+            }
+        }
+        positions.push(s.p);
+        source.push(s.source);
+    }
+    (positions, source, kept_per)
+}
+
+/// Gaussian range noise of `sigma` on every coordinate (none when `sigma` is 0).
+fn add_noise(positions: &mut [Point3<f64>], sigma: f64, rng: &mut SmallRng) {
+    if sigma > 0.0 {
+        if let Ok(nd) = Normal::new(0.0, sigma) {
+            for p in positions {
+                *p += Vector3::new(nd.sample(rng), nd.sample(rng), nd.sample(rng));
+            }
+        }
+    }
+}
+
+/// `n` outliers uniform in the building's box grown by 1 m.
+fn add_outliers(
+    built: &Building,
+    n: usize,
+    positions: &mut Vec<Point3<f64>>,
+    source: &mut Vec<u32>,
+    rng: &mut SmallRng,
+) {
+    let ob = built
+        .elements
+        .iter()
+        .fold(Aabb::empty(), |a, e| a.union(&e.bounds.aabb()))
+        .inflated(1.0);
+    for _ in 0..n {
+        let p = Point3::from(
+            ob.min.coords
+                + ob.size()
+                    .component_mul(&Vector3::new(rng.random(), rng.random(), rng.random())),
+        );
+        positions.push(p);
+        source.push(SRC_OUTLIER);
     }
 }
 

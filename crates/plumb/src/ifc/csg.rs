@@ -268,6 +268,23 @@ pub fn subtract(a: &Faces, c: &Convex) -> Faces {
     }
     let scale = abox.size().norm().max(1e-9);
     let eps = 1e-9 * scale.max(1.0);
+    let (mut out, mut touched) = parts_outside(a, c, eps);
+    // Faces of C inside A become A's new boundary (reversed).
+    let normals = unit_normals(a);
+    let aplanes = planes_near(a, &normals, c, eps);
+    let probe = 1e-6 * scale;
+    let caps = caps_inside(a, &normals, &aplanes, c, &abox, eps, probe);
+    touched |= !caps.is_empty();
+    out.extend(caps);
+    if !touched {
+        return a.clone();
+    }
+    out.retain(|f| f.len() >= 3 && newell_normal(f).norm() > 1e-14 * scale * scale);
+    out
+}
+
+/// The parts of A's faces outside C, and whether any face reached into C.
+fn parts_outside(a: &Faces, c: &Convex, eps: f64) -> (Faces, bool) {
     let mut out = Faces::new();
     let mut touched = false;
     for f in a {
@@ -304,9 +321,12 @@ pub fn subtract(a: &Faces, c: &Convex) -> Faces {
             }
         }
     }
-    // Faces of C inside A become A's new boundary (reversed).
-    let normals: Vec<Vector3<f64>> = a
-        .iter()
+    (out, touched)
+}
+
+/// Each face's unit normal (zero for a degenerate face).
+fn unit_normals(a: &Faces) -> Vec<Vector3<f64>> {
+    a.iter()
         .map(|f| {
             let n = newell_normal(f);
             let l = n.norm();
@@ -316,9 +336,14 @@ pub fn subtract(a: &Faces, c: &Convex) -> Faces {
                 n
             }
         })
-        .collect();
+        .collect()
+}
+
+/// The distinct planes of A's faces that come near C: where C's faces are cut so that each
+/// piece lies wholly inside or outside A.
+fn planes_near(a: &Faces, normals: &[Vector3<f64>], c: &Convex, eps: f64) -> Vec<Plane3> {
     let mut aplanes: Vec<Plane3> = Vec::new();
-    for (f, n) in a.iter().zip(&normals) {
+    for (f, n) in a.iter().zip(normals) {
         if n.norm() < 0.5 || !Aabb::from_points(f).inflated(eps).intersects(&c.bbox) {
             continue;
         }
@@ -333,7 +358,21 @@ pub fn subtract(a: &Faces, c: &Convex) -> Faces {
             aplanes.push(p);
         }
     }
-    let probe = 1e-6 * scale;
+    aplanes
+}
+
+/// The pieces of C's faces inside A (probed `probe` to both sides), reversed to face out of
+/// the difference.
+fn caps_inside(
+    a: &Faces,
+    normals: &[Vector3<f64>],
+    aplanes: &[Plane3],
+    c: &Convex,
+    abox: &Aabb,
+    eps: f64,
+    probe: f64,
+) -> Faces {
+    let mut caps = Faces::new();
     for cf in &c.faces {
         let cn = newell_normal(cf);
         let l = cn.norm();
@@ -346,7 +385,7 @@ pub fn subtract(a: &Faces, c: &Convex) -> Faces {
         if pieces.is_empty() {
             continue;
         }
-        for ap in &aplanes {
+        for ap in aplanes {
             if ap.n.dot(&cn).abs() > 1.0 - 1e-9 {
                 continue;
             }
@@ -368,20 +407,14 @@ pub fn subtract(a: &Faces, c: &Convex) -> Faces {
         for p in pieces {
             let ctr =
                 Point3::from(p.iter().map(|q| q.coords).sum::<Vector3<f64>>() / p.len() as f64);
-            if inside(a, &normals, &(ctr + cn * probe)) && inside(a, &normals, &(ctr - cn * probe))
-            {
+            if inside(a, normals, &(ctr + cn * probe)) && inside(a, normals, &(ctr - cn * probe)) {
                 let mut r = p;
                 r.reverse();
-                out.push(r);
-                touched = true;
+                caps.push(r);
             }
         }
     }
-    if !touched {
-        return a.clone();
-    }
-    out.retain(|f| f.len() >= 3 && newell_normal(f).norm() > 1e-14 * scale * scale);
-    out
+    caps
 }
 
 fn clip_to_box(f: &[Point3<f64>], b: &Aabb) -> Vec<Point3<f64>> {

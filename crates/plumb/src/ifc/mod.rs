@@ -83,13 +83,47 @@ pub fn model_from_step(f: &StepFile, path: &Path) -> Result<IfcModel> {
         length_scale,
         ..Default::default()
     };
+    skip_dangling(f, &mut m.skipped);
+    let elements = build_products(f, &g, prec, &mut m);
+    if elements.is_empty() {
+        let why = if m.skipped.is_empty() {
+            "the IFC file has no products with a Body representation".to_string()
+        } else {
+            format!(
+                "no product with a Body representation could be built ({} skipped, first: {})",
+                m.skipped.len(),
+                m.skipped[0]
+            )
+        };
+        return Err(Error::unusable(path, why));
+    }
+    for (el, ext) in elements {
+        m.design.elements.push(el);
+        m.is_external.push(ext);
+    }
+    Ok(m)
+}
+
+/// Records every reference to an undefined instance as skipped.
+fn skip_dangling(f: &StepFile, skipped: &mut Vec<Skipped>) {
     for (id, r) in &f.dangling {
         let class = f.get(*id).map(|e| e.class.as_str()).unwrap_or("?");
-        m.skipped.push(Skipped {
+        skipped.push(Skipped {
             product: format!("#{id}={class}"),
             reason: format!("refers to undefined instance #{r}; the reference is read as unset"),
         });
     }
+}
+
+/// Builds every product with a body: spaces become zones of `m`, the rest elements (with
+/// their `IsExternal`, names made unique); storeys and what was skipped go into `m` too.
+fn build_products(
+    f: &StepFile,
+    g: &Geo,
+    prec: f64,
+    m: &mut IfcModel,
+) -> Vec<(Element, Option<bool>)> {
+    let length_scale = m.length_scale;
     let storey_of = storeys(f, &mut m.storeys);
     let external = is_external(f);
     let openings = openings(f);
@@ -109,29 +143,19 @@ pub fn model_from_step(f: &StepFile, path: &Path) -> Result<IfcModel> {
         ) {
             continue;
         }
-        let mut faces = match product_faces(&g, e, &body, &label, &mut m.skipped) {
+        let mut faces = match product_faces(g, e, &body, &label, &mut m.skipped) {
             Some(x) => x,
             None => continue,
         };
         if e.class == "IFCSPACE" {
-            let name = text(e, 2)
-                .or_else(|| text(e, 7))
-                .unwrap_or_else(|| format!("space #{}", e.id));
-            let mesh = to_mesh(&faces, length_scale, prec, &name);
-            if !mesh.faces.is_empty() {
-                m.spaces.push(Zone {
-                    name,
-                    kind: ZoneKind::Interior,
-                    mesh: Some(mesh),
-                });
-            }
+            m.spaces.extend(space_zone(e, &faces, length_scale, prec));
             continue;
         }
         if NOT_ELEMENTS.contains(&e.class.as_str()) {
             continue;
         }
         for o in openings.get(&e.id).into_iter().flatten() {
-            cut_opening(&g, *o, &mut faces, &label, &mut m.skipped);
+            cut_opening(g, *o, &mut faces, &label, &mut m.skipped);
         }
         let guid = text(e, 0);
         let name = text(e, 2)
@@ -158,23 +182,20 @@ pub fn model_from_step(f: &StepFile, path: &Path) -> Result<IfcModel> {
         ));
     }
     unique_names(&mut elements, &names);
-    if elements.is_empty() {
-        let why = if m.skipped.is_empty() {
-            "the IFC file has no products with a Body representation".to_string()
-        } else {
-            format!(
-                "no product with a Body representation could be built ({} skipped, first: {})",
-                m.skipped.len(),
-                m.skipped[0]
-            )
-        };
-        return Err(Error::unusable(path, why));
-    }
-    for (el, ext) in elements {
-        m.design.elements.push(el);
-        m.is_external.push(ext);
-    }
-    Ok(m)
+    elements
+}
+
+/// An `IfcSpace`'s body as an interior zone; `None` when none of its faces has area.
+fn space_zone(e: &Entity, faces: &Faces, length_scale: f64, prec: f64) -> Option<Zone> {
+    let name = text(e, 2)
+        .or_else(|| text(e, 7))
+        .unwrap_or_else(|| format!("space #{}", e.id));
+    let mesh = to_mesh(faces, length_scale, prec, &name);
+    (!mesh.faces.is_empty()).then(|| Zone {
+        name,
+        kind: ZoneKind::Interior,
+        mesh: Some(mesh),
+    })
 }
 
 /// The product's `IfcProductDefinitionShape`, when `e` is a product.

@@ -9,10 +9,11 @@ use super::deviations::status_rgb;
 use super::{Report, Status, SurfaceReport};
 use crate::design::{Surface, ZoneKind};
 use crate::error::Result;
-use crate::geom::Vector3;
 use crate::judge::CheckVerdict;
 use std::fmt::Write as _;
 use std::path::Path;
+
+mod svg;
 
 /// Escapes text for HTML content and attribute values.
 pub fn esc(s: &str) -> String {
@@ -115,7 +116,7 @@ pub fn render(report: &Report, surfaces: &[Surface], distances: &[f32]) -> Strin
     let _ = writeln!(h, "<style>{STYLE}</style></head><body><main>");
     verdict(&mut h, report);
     registration(&mut h, report);
-    views(&mut h, report, surfaces);
+    svg::views(&mut h, report, surfaces);
     envelope(&mut h, report);
     element_summary(&mut h, report);
     zone_summary(&mut h, report);
@@ -202,195 +203,6 @@ fn registration(h: &mut String, r: &Report) {
     h.push_str("</table></details></section>\n");
 }
 
-/// A view direction: screen right, screen up, and towards the viewer.
-struct View {
-    name: &'static str,
-    right: Vector3<f64>,
-    up: Vector3<f64>,
-    toward: Vector3<f64>,
-}
-
-fn views(h: &mut String, r: &Report, surfaces: &[Surface]) {
-    let list = [
-        View {
-            name: "Plan (from above)",
-            right: Vector3::x(),
-            up: Vector3::y(),
-            toward: Vector3::z(),
-        },
-        View {
-            name: "Elevation from the south (looking +y)",
-            right: Vector3::x(),
-            up: Vector3::z(),
-            toward: -Vector3::y(),
-        },
-        View {
-            name: "Elevation from the east (looking -x)",
-            right: Vector3::y(),
-            up: Vector3::z(),
-            toward: Vector3::x(),
-        },
-    ];
-    h.push_str("<section><h2>Views</h2><div class=\"legend\">");
-    for (label, style) in [
-        ("ok", "background:var(--ok)"),
-        ("1 limit exceeded", "background:var(--amber)"),
-        ("2 limits exceeded", "background:var(--bad)"),
-        ("undecidable", "background:var(--und)"),
-        ("not found", "background:var(--nf)"),
-        (
-            "insufficient coverage",
-            "background:repeating-linear-gradient(45deg,#ddd 0 3px,#888 3px 5px)",
-        ),
-    ] {
-        let _ = write!(h, "<span><i style=\"{style}\"></i>{label}</span>");
-    }
-    h.push_str("</div><div class=\"views\">");
-    for v in &list {
-        svg_view(h, v, r, surfaces);
-    }
-    h.push_str("</div><p class=\"muted\">Each view shows the surfaces facing the viewer, far ones first; hover a surface for its verdict.</p></section>\n");
-}
-
-/// A surface in a view: depth towards the viewer, index, screen rings, screen centroid.
-type Projected = (f64, usize, Vec<Vec<[f64; 2]>>, [f64; 2]);
-
-fn svg_view(h: &mut String, v: &View, r: &Report, surfaces: &[Surface]) {
-    // Project every surface facing the viewer; rings in screen coordinates. Surfaces seen
-    // edge-on (walls in the plan) are drawn as thick lines on top, so the plan shows them.
-    let mut items: Vec<Projected> = Vec::new();
-    let mut edges: Vec<(usize, [f64; 2], [f64; 2])> = Vec::new();
-    for (i, s) in surfaces.iter().enumerate() {
-        let facing = s.frame.normal.dot(&v.toward);
-        if facing.abs() < 0.05 {
-            if let Some(e) = edge_on(s, v) {
-                edges.push((i, e.0, e.1));
-            }
-            continue;
-        }
-        if facing < 0.2 {
-            continue;
-        }
-        let rings: Vec<Vec<[f64; 2]>> = s
-            .rings
-            .iter()
-            .map(|ring| {
-                ring.iter()
-                    .map(|q| {
-                        let p = s.frame.to_3d(q).coords;
-                        [p.dot(&v.right), p.dot(&v.up)]
-                    })
-                    .collect()
-            })
-            .collect();
-        let c = s.centroid.coords;
-        items.push((c.dot(&v.toward), i, rings, [c.dot(&v.right), c.dot(&v.up)]));
-    }
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    let edge_pts: Vec<[f64; 2]> = edges.iter().flat_map(|e| [e.1, e.2]).collect();
-    let ring_pts = items.iter().flat_map(|it| it.2.iter().flatten());
-    for p in ring_pts.chain(&edge_pts) {
-        lo = [lo[0].min(p[0]), lo[1].min(p[1])];
-        hi = [hi[0].max(p[0]), hi[1].max(p[1])];
-    }
-    let _ = write!(h, "<figure><figcaption>{}</figcaption>", v.name);
-    if (items.is_empty() && edges.is_empty()) || hi[0] <= lo[0] || hi[1] <= lo[1] {
-        h.push_str("<p class=\"muted\">no surface faces this way</p></figure>");
-        return;
-    }
-    items.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    let (w, ht) = (hi[0] - lo[0], hi[1] - lo[1]);
-    let pad = 0.04 * w.max(ht);
-    let scale = 1000.0 / (w + 2.0 * pad);
-    let (vw, vh) = (1000.0f64, (ht + 2.0 * pad) * scale);
-    let font = vw.max(vh) * 0.022;
-    let x = |p: f64| (p - lo[0] + pad) * scale;
-    let y = |p: f64| (hi[1] - p + pad) * scale;
-    let _ = write!(
-        h,
-        "<svg viewBox=\"0 0 {vw:.0} {vh:.0}\" role=\"img\" aria-label=\"{}\"><defs><pattern id=\"hatch\" width=\"8\" height=\"8\" patternUnits=\"userSpaceOnUse\" patternTransform=\"rotate(45)\"><rect width=\"8\" height=\"8\" fill=\"#dddddd\"/><line x1=\"0\" y1=\"0\" x2=\"0\" y2=\"8\" stroke=\"#888\" stroke-width=\"3\"/></pattern></defs>",
-        v.name
-    );
-    for (_, i, rings, _) in &items {
-        let Some(rep) = r.surfaces.get(*i) else {
-            continue;
-        };
-        let mut d = String::new();
-        for ring in rings {
-            for (k, p) in ring.iter().enumerate() {
-                let _ = write!(
-                    d,
-                    "{}{:.1} {:.1}",
-                    if k == 0 { "M" } else { "L" },
-                    x(p[0]),
-                    y(p[1])
-                );
-            }
-            d.push('Z');
-        }
-        let dash = if rep.status == Status::Undecidable {
-            " stroke-dasharray=\"6 3\""
-        } else {
-            ""
-        };
-        let _ = write!(
-            h,
-            "<path d=\"{d}\" fill=\"{}\" fill-rule=\"evenodd\" fill-opacity=\"0.9\" stroke=\"#333\" stroke-width=\"1\"{dash}><title>{}: {}</title></path>",
-            fill(rep),
-            esc(&rep.design.id),
-            status_word(rep.status)
-        );
-    }
-    let stroke = vw.max(vh) * 0.008;
-    for (i, a, b) in &edges {
-        let Some(rep) = r.surfaces.get(*i) else {
-            continue;
-        };
-        let col = if rep.status == Status::InsufficientCoverage {
-            "#aaaaaa".to_string()
-        } else {
-            css_rgb(status_rgb(rep))
-        };
-        let _ = write!(
-            h,
-            "<line x1=\"{:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke=\"{col}\" stroke-width=\"{stroke:.1}\" stroke-linecap=\"butt\"><title>{}: {}</title></line>",
-            x(a[0]),
-            y(a[1]),
-            x(b[0]),
-            y(b[1]),
-            esc(&rep.design.id),
-            status_word(rep.status)
-        );
-    }
-    let labelled = items
-        .iter()
-        .map(|(_, i, rings, c)| (*i, *c, ring_size(rings)))
-        // Edge-on labels only in the plan (walls); in elevations they are reveals, whose
-        // labels would crowd the openings.
-        .chain(edges.iter().filter(|_| v.toward.z > 0.5).map(|(i, a, b)| {
-            let c = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
-            (*i, c, [(a[0] - b[0]).hypot(a[1] - b[1]), 0.0])
-        }));
-    for (i, c, size) in labelled {
-        if let Some(rep) = r.surfaces.get(i) {
-            // As large as fits across the surface, but readable: between 40 % and 100 % of the
-            // base size (small surfaces get small labels rather than none).
-            let chars = rep.design.id.chars().count().max(1) as f64;
-            let fit = size[0] * scale / (0.6 * chars);
-            let font = fit.clamp(font * 0.4, font);
-            let _ = write!(
-                h,
-                "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"{font:.0}\" text-anchor=\"middle\" dominant-baseline=\"middle\" fill=\"#111\" stroke=\"#fff\" stroke-width=\"{:.1}\" paint-order=\"stroke\">{}</text>",
-                x(c[0]),
-                y(c[1]),
-                font * 0.25,
-                esc(&rep.design.id)
-            );
-        }
-    }
-    h.push_str("</svg></figure>");
-}
-
 /// The largest exterior face per horizontal direction: the envelope's length, width, height.
 fn envelope(h: &mut String, r: &Report) {
     let ext: Vec<&SurfaceReport> = r
@@ -435,41 +247,6 @@ fn envelope(h: &mut String, r: &Report) {
         }
     }
     h.push_str("</tbody></table></div></section>\n");
-}
-
-/// Width and height of a projected polygon's outer ring.
-fn ring_size(rings: &[Vec<[f64; 2]>]) -> [f64; 2] {
-    let Some(outer) = rings.first() else {
-        return [0.0; 2];
-    };
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in outer {
-        lo = [lo[0].min(p[0]), lo[1].min(p[1])];
-        hi = [hi[0].max(p[0]), hi[1].max(p[1])];
-    }
-    [hi[0] - lo[0], hi[1] - lo[1]]
-}
-
-/// The screen segment of a surface seen edge-on: its extent along the in-plane direction
-/// that is not the view direction, at the surface's lowest (plan) or nearest point.
-fn edge_on(s: &Surface, v: &View) -> Option<([f64; 2], [f64; 2])> {
-    let pts: Vec<[f64; 2]> = s
-        .rings
-        .first()?
-        .iter()
-        .map(|q| {
-            let p = s.frame.to_3d(q).coords;
-            [p.dot(&v.right), p.dot(&v.up)]
-        })
-        .collect();
-    let (a, b) = pts
-        .iter()
-        .flat_map(|a| pts.iter().map(move |b| (*a, *b)))
-        .max_by(|x, y| {
-            let d = |(a, b): &([f64; 2], [f64; 2])| (a[0] - b[0]).hypot(a[1] - b[1]);
-            d(x).total_cmp(&d(y))
-        })?;
-    ((a[0] - b[0]).hypot(a[1] - b[1]) > 1e-6).then_some((a, b))
 }
 
 fn opt(x: Option<f64>, p: usize) -> String {
@@ -781,50 +558,4 @@ fn histogram(h: &mut String, d: &[f32]) {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::report::tests::sample_report;
-
-    #[test]
-    fn page_is_self_contained_and_has_every_part() {
-        let r = sample_report();
-        let page = render(
-            &r,
-            &crate::report::tests::sample_surfaces(),
-            &[0.001, -0.002, 0.3, f32::NAN],
-        );
-        assert!(
-            !page.to_lowercase().contains("http"),
-            "network reference in the page"
-        );
-        assert!(!page.contains("<link") && !page.contains("src="));
-        for part in [
-            "OUT OF LIMITS",
-            "Registration",
-            "Plan (from above)",
-            "Elevation from the south",
-            "Elevation from the east",
-            "class=\"sortable\"",
-            "Envelope",
-            "Elements",
-            "Zones",
-            "Point-to-design distances",
-            "url(#hatch)",
-            "stroke-dasharray",
-            ">w1:0</text>",
-        ] {
-            assert!(page.contains(part), "missing {part}");
-        }
-    }
-
-    #[test]
-    fn histogram_counts() {
-        let (bins, below, above) =
-            histogram_bins(&[0.0, 0.001, 0.0019, -0.0001, -0.06, 0.05, f32::NAN]);
-        assert_eq!((below, above), (1, 1));
-        assert_eq!(bins[25], 3); // [0, 2 mm)
-        assert_eq!(bins[24], 1); // [-2, 0) mm
-        assert_eq!(bins.iter().sum::<usize>(), 4);
-        assert_eq!(bins[25], bins.iter().copied().max().unwrap_or(0));
-    }
-}
+mod tests;
