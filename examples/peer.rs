@@ -13,7 +13,6 @@
 //! Each prints one line `RESULT key=value ...`; times cover the stage after its input is in memory
 //! (`decode` and `voxel` time the whole read).
 
-use plumb::spatial::Knn;
 use plumb::clean::normals::estimate_normals_with;
 use plumb::clean::outliers::remove_statistical_outliers;
 use plumb::clean::voxel::VoxelGrid;
@@ -22,6 +21,7 @@ use plumb::geom::{Isometry3, Point3, UnitVector3, Vector3};
 use plumb::read::{open_scan, read_all_points, Scan};
 use plumb::register::icp::{icp_multires, IcpParams};
 use plumb::register::target::Target;
+use plumb::spatial::Knn;
 use plumb_synth::files::{write_case, ScanKind};
 use plumb_synth::{sample_scan, thesis_case, Pose, ScanOptions};
 use std::path::{Path, PathBuf};

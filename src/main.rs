@@ -220,7 +220,11 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             let bars = Bars::new(no_progress);
             let demo = commands::run_demo(&out, case, bars.as_progress())?;
             drop(bars);
-            let inputs: Vec<String> = demo.inputs.iter().map(|p| p.display().to_string()).collect();
+            let inputs: Vec<String> = demo
+                .inputs
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect();
             outln!("inputs: {}", inputs.join(", "));
             print_summary(&demo.outcome, &out.join("report"));
             outln!("{}", demo.truth_line);

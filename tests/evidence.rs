@@ -67,7 +67,7 @@ fn assert_inconclusive(code: i32, report: &serde_json::Value, what: &str) {
 fn a_scan_of_another_object_is_inconclusive() {
     let dir = tempfile::tempdir().unwrap();
     let files = case(dir.path(), 1, 50_000);
-    let bunny = common::shared_data("e57/bunnyDouble.e57").expect("shared/data/e57");
+    let bunny = common::shared_data("e57/bunnyDouble.e57");
     let (code, report) = check(&files.design, &bunny, &dir.path().join("out"), &[]);
     assert_inconclusive(code, &report, "bunny");
     let reason = report["summary"]["reason"].as_str().unwrap_or_default();
@@ -82,7 +82,7 @@ fn a_scan_that_fits_nowhere_on_the_design_is_inconclusive_not_an_error() {
     // A small airborne LiDAR sample: no pose puts a single point on the building's surfaces.
     let dir = tempfile::tempdir().unwrap();
     let files = case(dir.path(), 1, 50_000);
-    let las = common::shared_data("las/simple.laz").expect("shared/data/las");
+    let las = common::shared_data("las/simple.laz");
     let (code, report) = check(&files.design, &las, &dir.path().join("out"), &[]);
     assert_inconclusive(code, &report, "simple.laz");
     assert_eq!(report["summary"]["evidence"]["scan_on_design"], 0.0);
@@ -92,7 +92,7 @@ fn a_scan_that_fits_nowhere_on_the_design_is_inconclusive_not_an_error() {
 fn a_room_of_another_building_is_inconclusive() {
     let dir = tempfile::tempdir().unwrap();
     let files = case(dir.path(), 1, 50_000);
-    let rooms = common::shared_data("scans/ipad-rooms").expect("shared/data/scans/ipad-rooms");
+    let rooms = common::shared_data("scans/ipad-rooms");
     for name in ["pix4d_database_560_db.ply", "user_808-30.ply"] {
         let out = dir.path().join(name);
         let (code, report) = check(&files.design, &rooms.join(name), &out, &[]);

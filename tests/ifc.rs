@@ -145,7 +145,7 @@ fn files() -> Vec<&'static str> {
 #[test]
 fn every_product_with_a_body_is_read_with_name_and_guid() {
     for rel in files() {
-        let Some(path) = shared_data(rel) else { return };
+        let path = shared_data(rel);
         let text = std::fs::read_to_string(&path).unwrap();
         let (want, named, spaces) = products_with_body(&text);
         let m = plumb::ifc::read_ifc(&path).unwrap();
@@ -191,9 +191,7 @@ fn every_product_with_a_body_is_read_with_name_and_guid() {
 
 #[test]
 fn units_storeys_and_coordinates_survive() {
-    let Some(fzk) = shared_data("ifc/AC20-FZK-Haus.ifc") else {
-        return;
-    };
+    let fzk = shared_data("ifc/AC20-FZK-Haus.ifc");
     let m = plumb::ifc::read_ifc(&fzk).unwrap();
     assert_eq!(m.schema, "IFC4");
     assert_eq!(m.storeys.len(), 2);
@@ -222,18 +220,14 @@ fn units_storeys_and_coordinates_survive() {
         .any(|e| e.name == "Wand-Ext-ERDG-1"));
 
     // Millimetre file: the 2014 IfcOpenHouse is still a few metres across.
-    let Some(oh) = shared_data("ifc/IfcOpenHouse_2014.ifc") else {
-        return;
-    };
+    let oh = shared_data("ifc/IfcOpenHouse_2014.ifc");
     let m = plumb::ifc::read_ifc(&oh).unwrap();
     assert!((m.length_scale - 0.001).abs() < 1e-15);
     let b = plumb::ifc::model_bbox(&m);
     assert!(b.size().x > 5.0 && b.size().x < 30.0, "{b:?}");
 
     // The road keeps its Lambert-72 coordinates.
-    let Some(road) = shared_data("pairs/road/road.ifc") else {
-        return;
-    };
+    let road = shared_data("pairs/road/road.ifc");
     let m = plumb::ifc::read_ifc(&road).unwrap();
     let b = plumb::ifc::model_bbox(&m);
     assert!(b.min.x > 100_000.0 && b.max.x < 101_000.0, "{b:?}");
@@ -242,9 +236,7 @@ fn units_storeys_and_coordinates_survive() {
 
 #[test]
 fn revit_columns_and_beams_and_dangling_reference_named() {
-    let Some(p) = shared_data("ifc/revit-columns-beams.ifc") else {
-        return;
-    };
+    let p = shared_data("ifc/revit-columns-beams.ifc");
     let m = plumb::ifc::read_ifc(&p).unwrap();
     let n = |c: &str| {
         m.design
@@ -262,9 +254,7 @@ fn revit_columns_and_beams_and_dangling_reference_named() {
 
 #[test]
 fn spf_fixtures_pass_or_fail_with_one_clear_line() {
-    let Some(dir) = shared_data("ifc/spf-fixtures") else {
-        return;
-    };
+    let dir = shared_data("ifc/spf-fixtures");
     let mut names: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().path())
@@ -299,9 +289,7 @@ fn spf_fixtures_pass_or_fail_with_one_clear_line() {
 
 #[test]
 fn surfaces_json_carries_guid_class_and_skipped_count() {
-    let Some(p) = shared_data("ifc/IfcOpenHouse.ifc") else {
-        return;
-    };
+    let p = shared_data("ifc/IfcOpenHouse.ifc");
     let doc = surfaces_json(&[std::ffi::OsStr::new("--design"), p.as_os_str()]);
     let els = doc["elements"].as_array().unwrap();
     assert_eq!(els.len(), 12);
@@ -318,9 +306,7 @@ fn surfaces_json_carries_guid_class_and_skipped_count() {
 
 #[test]
 fn ifc_spaces_become_the_interior_zones() {
-    let Some(p) = shared_data("ifc/AC20-FZK-Haus.ifc") else {
-        return;
-    };
+    let p = shared_data("ifc/AC20-FZK-Haus.ifc");
     let m = plumb::ifc::read_ifc(&p).unwrap();
     let names: HashSet<String> = m.spaces.iter().map(|z| z.name.clone()).collect();
     let prepared = plumb::check::prepare_design(&p, None).unwrap();
@@ -345,9 +331,7 @@ fn ifc_spaces_become_the_interior_zones() {
 /// along its thin axis: `plumb check` finds that wall's surfaces displaced or out of limits.
 #[test]
 fn check_finds_a_wall_moved_in_a_scan_simulated_from_the_ifc() {
-    let Some(p) = shared_data("ifc/IfcOpenHouse.ifc") else {
-        return;
-    };
+    let p = shared_data("ifc/IfcOpenHouse.ifc");
     let m = plumb::ifc::read_ifc(&p).unwrap();
     let walls: Vec<usize> = (0..m.design.elements.len())
         .filter(|&i| m.design.elements[i].ifc_class.as_deref() == Some("IfcWall"))
@@ -429,7 +413,7 @@ fn check_finds_a_wall_moved_in_a_scan_simulated_from_the_ifc() {
 #[ignore]
 fn timing_of_the_design_stages() {
     for rel in files() {
-        let Some(path) = shared_data(rel) else { return };
+        let path = shared_data(rel);
         let t = std::time::Instant::now();
         let m = plumb::ifc::read_ifc(&path).unwrap();
         let t_read = t.elapsed().as_secs_f64();

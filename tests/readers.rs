@@ -274,9 +274,7 @@ fn obj_syntax_coverage() {
 /// Every LAS/LAZ sample: count equals the header, bbox equals the header bounds within a scale step.
 #[test]
 fn real_las_files_match_their_headers() {
-    let Some(dir) = shared_data("las") else {
-        return;
-    };
+    let dir = shared_data("las");
     let mut seen = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let p = entry.unwrap().path();
@@ -337,9 +335,7 @@ fn real_las_files_match_their_headers() {
 
 #[test]
 fn real_plane_laz_is_georeferenced() {
-    let Some(p) = shared_data("las/plane.laz") else {
-        return;
-    };
+    let p = shared_data("las/plane.laz");
     let out = read::read_all_points(&p).unwrap();
     let b = bbox(&out.positions);
     println!("plane.laz: {} points, bbox {:?}", out.len(), b);
@@ -371,9 +367,7 @@ fn ply_header_counts(p: &Path) -> (String, u64, u64) {
 /// The iPad scans: vertex count equals the header; ascii ones also match an independent parse.
 #[test]
 fn real_ipad_scans() {
-    let Some(dir) = shared_data("scans/ipad-rooms") else {
-        return;
-    };
+    let dir = shared_data("scans/ipad-rooms");
     let mut seen = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let p = entry.unwrap().path();
@@ -429,9 +423,7 @@ fn real_ipad_scans() {
 
 #[test]
 fn real_road_mesh() {
-    let Some(p) = shared_data("pairs/road/road.ply") else {
-        return;
-    };
+    let p = shared_data("pairs/road/road.ply");
     let r = read::read_mesh(&p).unwrap();
     assert_eq!(r.mesh.positions.len(), 26_002);
     assert_eq!(r.mesh.faces.len() + r.warnings.len(), 49_999);
@@ -448,9 +440,7 @@ fn real_road_mesh() {
 
 #[test]
 fn real_rgbd_fragment_mesh() {
-    let Some(p) = shared_data("meshes/rgbd-fragment-mesh.ply") else {
-        return;
-    };
+    let p = shared_data("meshes/rgbd-fragment-mesh.ply");
     let (_, nv, nf) = ply_header_counts(&p);
     assert_eq!((nv, nf), (64_365, 127_229));
     let r = read::read_mesh(&p).unwrap();

@@ -60,10 +60,7 @@ fn read_simple_binary_ply(bytes: &[u8]) -> Mesh {
 
 #[test]
 fn rgbd_fragment_mesh_repair_drops_zero_area_faces_and_is_idempotent() {
-    let Some(path) = shared_data("meshes/rgbd-fragment-mesh.ply") else {
-        eprintln!("skipped: shared data missing");
-        return;
-    };
+    let path = shared_data("meshes/rgbd-fragment-mesh.ply");
     let mesh = read_simple_binary_ply(&std::fs::read(path).unwrap());
     assert_eq!(mesh.positions.len(), 64_365);
     assert_eq!(mesh.faces.len(), 127_229);

@@ -157,10 +157,7 @@ fn e57_samples_read_with_the_counts_their_headers_state() {
         ("e57/pumpAVisualReferenceImage.e57", 155_201u64),
         ("e57/bunnyDouble.e57", 30_571),
     ] {
-        let Some(path) = common::shared_data(name) else {
-            eprintln!("skipped: {name} missing");
-            return;
-        };
+        let path = common::shared_data(name);
         let scans = read::e57::e57_scans(&path).unwrap();
         assert_eq!(
             scans.iter().map(|s| s.records).sum::<u64>(),

@@ -161,7 +161,7 @@ fn a_design_in_millimetres_is_refused_with_the_unit() {
 // Defect 10: an IFC element with a broken reference was dropped from `check` silently.
 #[test]
 fn ifc_entities_left_out_are_named_on_stderr() {
-    let ifc = common::shared_data("ifc/revit-columns-beams.ifc").expect("shared/data/ifc");
+    let ifc = common::shared_data("ifc/revit-columns-beams.ifc");
     let m = plumb::ifc::read_ifc(&ifc).unwrap();
     let scan = common::design_as_scan_mesh(&m.design, |_| plumb::geom::Vector3::zeros());
     let dir = tempfile::tempdir().unwrap();

@@ -4,9 +4,9 @@ use std::path::PathBuf;
 
 /// A real sample file from `shared/data` (beside the repository, as CI lays it out, or
 /// `$PLUMB_SHARED_DATA`). A test that needs it fails when it is missing: a test that passes
-/// without its data proves nothing. (Always `Some`; the Option keeps the callers' shape.)
+/// without its data proves nothing.
 #[allow(dead_code)] // not every test binary that includes `common` reads shared data
-pub fn shared_data(rel: &str) -> Option<PathBuf> {
+pub fn shared_data(rel: &str) -> PathBuf {
     let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let roots = [
         std::env::var_os("PLUMB_SHARED_DATA").map(PathBuf::from),
@@ -19,7 +19,7 @@ pub fn shared_data(rel: &str) -> Option<PathBuf> {
         .map(|r| r.join(rel))
         .find(|p| p.exists());
     match found {
-        Some(p) => Some(p),
+        Some(p) => p,
         None => panic!(
             "shared/data/{rel} is missing: put the shared data beside the repository or set PLUMB_SHARED_DATA"
         ),

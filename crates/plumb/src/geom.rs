@@ -279,11 +279,27 @@ pub fn polygon_distance(rings: &[Vec<Point2<f64>>], p: &Point2<f64>) -> f64 {
     if point_in_surface(rings, p) {
         return 0.0;
     }
+    boundary_distance(rings, p)
+}
+
+/// Distance from `p` to the nearest edge of any ring, inside or out (frame coordinates).
+pub fn boundary_distance(rings: &[Vec<Point2<f64>>], p: &Point2<f64>) -> f64 {
     rings
         .iter()
         .flat_map(|r| (0..r.len()).map(move |k| (r[k], r[(k + 1) % r.len()])))
         .map(|(a, b)| segment_distance(p, &a, &b))
         .fold(f64::INFINITY, f64::min)
+}
+
+/// Rounds to 0.1 µm (or 1e-7 absolute for unitless values): the precision every figure plumb
+/// reports carries, so reports are readable and free of last-bit noise without losing any
+/// meaningful digit. Stages round with it where a judged value must equal the reported one.
+pub fn r6(x: f64) -> f64 {
+    if x.is_finite() {
+        (x * 1e7).round() / 1e7
+    } else {
+        x
+    }
 }
 
 /// Distance from `p` to the segment `a`-`b` (to `a` when the segment has no length), in 2D or 3D.

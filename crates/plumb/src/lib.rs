@@ -2,8 +2,25 @@
 //! finds every design surface in it, measures how far each was built from its design dimensions
 //! and judges the deviations against building tolerances.
 //!
-//! The stages are modules, in the order data flows through them: [`read`], [`clean`],
-//! [`repair`], [`design`], [`register`], [`segment`], and the report writers.
+//! The stages are modules, in the order data flows through them; [`check`] runs them all:
+//!
+//! | stage | module | what it does |
+//! |---|---|---|
+//! | read | [`read`], [`ifc`] | streams scans (LAS/LAZ, PLY, E57, XYZ, OBJ) in chunks; parses designs |
+//! | clean | [`clean`] | voxel downsampling, statistical outlier removal, normals |
+//! | repair | [`repair`] | drops degenerate faces, welds duplicate vertices |
+//! | design | [`design`] | elements, visible surfaces, zones |
+//! | register | [`register`] | coarse pose search, point-to-plane ICP, pose choice |
+//! | segment | [`segment`] | coplanar regions of the scan (and of meshes) |
+//! | locate | [`locate`] | where each element was built, when it moved |
+//! | match | [`matching`] | scan regions to design surfaces |
+//! | measure | [`measure`] | built side lengths, plane offset, coverage, per-point deviation |
+//! | judge | [`judge`] | tolerances, flatness, per-surface status, the evidence verdict |
+//! | report | [`report`], [`write`] | writes report.json, CSV, HTML, PLY heat maps, BCF |
+//!
+//! Shared by the stages: [`geom`] (planes, frames, polygons, robust statistics), [`spatial`]
+//! (cell grids, k-d tree, occupancy, box tree), [`cloud`] and [`mesh`] (the data), [`progress`]
+//! and [`error`].
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 #![cfg_attr(

@@ -18,8 +18,8 @@ use crate::cloud::PointCloud;
 use crate::design::Surface;
 use crate::geom::{segment_distance, Point2, Point3, Vector3};
 use crate::segment::cloud::Region;
-use nalgebra::Matrix3;
 use crate::spatial::CellGrid;
+use nalgebra::Matrix3;
 use std::collections::HashMap;
 
 /// Parameters of [`match_surfaces`].

@@ -12,13 +12,15 @@
 //!
 //! An end found neither way leaves its side unmeasured: occlusion is not a short side.
 
+pub mod deviation;
+
 use crate::cloud::PointCloud;
 use crate::design::Surface;
-pub use crate::geom::{point_in_ring, point_in_surface};
 use crate::geom::{
     median, polygon_distance, robust_sigma, segment_distance, Plane, Point2, Point3, UnitVector3,
     Vector3,
 };
+pub use crate::geom::{point_in_ring, point_in_surface};
 use crate::spatial::CellGrid;
 use nalgebra::{Matrix3, SymmetricEigen};
 

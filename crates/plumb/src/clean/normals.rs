@@ -4,8 +4,8 @@
 //! is only a default: matching and registration compare normals by |cos|, so a wrong sign on
 //! an interior face does no harm.
 
-use crate::spatial::Knn;
 use crate::geom::{Matrix3, Point3, Vector3};
+use crate::spatial::Knn;
 use nalgebra::SymmetricEigen;
 
 /// Normals and surface variation (λ0 / (λ0 + λ1 + λ2) of the k neighbours, 0 on a perfect plane,

@@ -1,8 +1,8 @@
 //! Statistical outlier removal: drop points whose mean neighbour distance is unusually large.
 
-use crate::spatial::Knn;
 use crate::cloud::PointCloud;
 use crate::geom::Point3;
+use crate::spatial::Knn;
 use std::sync::atomic::{AtomicU32, Ordering};
 
 /// What statistical outlier removal did.

@@ -514,7 +514,9 @@ impl NormalGrid {
     /// Ids of the normals in the 27 cells around `n` (a superset of those within the angle).
     fn near<'a>(&'a self, n: &Vector3<f64>) -> impl Iterator<Item = usize> + 'a {
         let k = self.cells.key((*n).into());
-        self.cells.around(k, 1).flat_map(|(_, ids)| ids.iter().copied())
+        self.cells
+            .around(k, 1)
+            .flat_map(|(_, ids)| ids.iter().copied())
     }
 }
 

@@ -191,7 +191,7 @@ fn space_zone(e: &Entity, faces: &Faces, length_scale: f64, prec: f64) -> Option
         .or_else(|| text(e, 7))
         .unwrap_or_else(|| format!("space #{}", e.id));
     let mesh = to_mesh(faces, length_scale, prec, &name);
-    (!mesh.faces.is_empty()).then(|| Zone {
+    (!mesh.faces.is_empty()).then_some(Zone {
         name,
         kind: ZoneKind::Interior,
         mesh: Some(mesh),

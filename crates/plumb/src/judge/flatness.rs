@@ -11,7 +11,7 @@
 use super::rules::interpolate;
 use super::{judge_deviation, Verdict};
 use crate::design::Surface;
-use crate::geom::{median, robust_sigma, Point2, Point3};
+use crate::geom::{median, robust_sigma, Point3};
 use serde::Serialize;
 
 /// Straightedge lengths of DIN 18202 Table 3, metres.
@@ -66,27 +66,13 @@ impl FlatnessReport {
             let Some(l) = interpolate(row, a.spacing_m) else {
                 continue;
             };
-            let l = crate::report::r6(l);
+            let l = crate::geom::r6(l);
             a.limit_m = Some(l);
             worst = worst.max(judge_deviation(&[l], a.deviation_m, self.uncertainty_m).verdict);
         }
         self.row = Some(row_name.to_string());
         self.verdict = Some(worst);
     }
-}
-
-/// Distance from `q` to the nearest edge of any ring (frame coordinates).
-pub fn boundary_distance(rings: &[Vec<Point2<f64>>], q: &Point2<f64>) -> f64 {
-    let mut best = f64::INFINITY;
-    for r in rings {
-        for (i, a) in r.iter().enumerate() {
-            let Some(b) = r.get((i + 1) % r.len()) else {
-                continue;
-            };
-            best = best.min(crate::geom::segment_distance(q, a, b));
-        }
-    }
-    best
 }
 
 /// Flatness of every surface from its assigned points (`None` where too few), in parallel.
@@ -123,7 +109,7 @@ pub fn flatness(
         .filter_map(|&i| positions.get(i as usize))
         .filter_map(|p| {
             let q = s.frame.to_2d(p);
-            (boundary_distance(&s.rings, &q) >= EDGE_MARGIN_M)
+            (crate::geom::boundary_distance(&s.rings, &q) >= EDGE_MARGIN_M)
                 .then(|| ([q.x, q.y], s.frame.height(p)))
         })
         .collect();
@@ -153,8 +139,8 @@ pub fn flatness(
     let at = spacings
         .iter()
         .map(|&sp| FlatnessAt {
-            spacing_m: crate::report::r6(sp),
-            deviation_m: crate::report::r6(
+            spacing_m: crate::geom::r6(sp),
+            deviation_m: crate::geom::r6(
                 profiles
                     .iter()
                     .map(|p| stichmass(p, sp, cell))
@@ -166,8 +152,8 @@ pub fn flatness(
     let noise = noise_sigma(&profiles, cell);
     Some(FlatnessReport {
         at,
-        noise_m: crate::report::r6(noise),
-        uncertainty_m: crate::report::r6(4.0 * noise),
+        noise_m: crate::geom::r6(noise),
+        uncertainty_m: crate::geom::r6(4.0 * noise),
         row: None,
         verdict: None,
     })

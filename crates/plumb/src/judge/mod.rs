@@ -9,10 +9,12 @@ pub mod evidence;
 pub mod flatness;
 pub mod rules;
 pub mod sides;
+pub mod surface;
 
 pub use evidence::{CheckVerdict, EvidenceRules, Scope};
 pub use rules::{Limit, Rules, SideKind};
 use serde::Serialize;
+pub use surface::{judge_surface, Status, SurfaceEvidence, SurfaceJudgement};
 
 /// A dimensional tolerance: a side is within limits when |Δ| ≤ `abs_m` AND |Δ| ≤ `rel`·design.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

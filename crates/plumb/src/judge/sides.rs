@@ -11,6 +11,14 @@ use crate::geom::Point2;
 const PERPENDICULAR: f64 = 0.1;
 /// A reveal lies within this distance of its host face's plane (deepest wall or slab).
 const MAX_REVEAL_DEPTH_M: f64 = 1.0;
+/// A side whose direction has |z| above this (within about 45° of vertical) measures a height;
+/// below it, a plan dimension. Box faces have axes exactly vertical or horizontal; the 45°
+/// split gives a sloped roof's rise-direction side to whichever it is closer to. This is a
+/// test on a side's direction, not on a face's normal ("level" is [`crate::geom::LEVEL_COS`]).
+const VERTICAL_AXIS_Z: f64 = 0.7;
+/// How far a reveal's centroid may lie outside its hole's bounding box and still line it,
+/// metres: frames and sills put the reveal face a few centimetres beyond the hole's outline.
+const REVEAL_MARGIN_M: f64 = 0.05;
 
 /// The kind of each of the two sides (`u`, `v`) of every surface.
 pub fn side_kinds(surfaces: &[Surface]) -> Vec<[SideKind; 2]> {
@@ -26,7 +34,7 @@ pub fn side_kinds(surfaces: &[Surface]) -> Vec<[SideKind; 2]> {
                         return SideKind::Opening;
                     }
                 }
-                let vertical = axis.z.abs() > 0.7;
+                let vertical = axis.z.abs() > VERTICAL_AXIS_Z;
                 let room = s.zone_kind == Some(ZoneKind::Interior);
                 match (vertical, room) {
                     (true, false) => SideKind::Elevation,
@@ -49,7 +57,10 @@ fn reveal_host<'a>(s: &Surface, surfaces: &'a [Surface]) -> Option<&'a Surface> 
             && t.frame.height(&s.centroid).abs() < MAX_REVEAL_DEPTH_M
             && {
                 let c = t.frame.to_2d(&s.centroid);
-                t.rings.iter().skip(1).any(|hole| in_box(hole, c, 0.05))
+                t.rings
+                    .iter()
+                    .skip(1)
+                    .any(|hole| in_box(hole, c, REVEAL_MARGIN_M))
             }
     })
 }

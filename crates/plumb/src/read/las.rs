@@ -418,7 +418,11 @@ fn laz_guarded<T>(call: impl FnOnce() -> T) -> Option<T> {
 
 /// The error for a LAZ structure the decoder could not read without panicking.
 fn laz_gave_up(path: &Path, what: &str) -> Error {
-    Error::input(path, None, format!("corrupt LAZ {what}: the decoder gave up"))
+    Error::input(
+        path,
+        None,
+        format!("corrupt LAZ {what}: the decoder gave up"),
+    )
 }
 
 /// The `las` crate reads the first EVLR whole into a buffer of the length the EVLR claims

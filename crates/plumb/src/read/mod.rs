@@ -186,6 +186,20 @@ pub(crate) fn line_too_long(path: &Path, line: u64, max: usize) -> Error {
 }
 
 /// Opens a scan by extension (case-insensitive), after checking the file's magic bytes.
+///
+/// ```
+/// use plumb::cloud::PointChunk;
+/// use plumb::read::{open_scan, Scan};
+///
+/// let dir = tempfile::tempdir()?;
+/// let path = dir.path().join("three.xyz");
+/// std::fs::write(&path, "0 0 0\n1 0 0\n0 1 0.5\n")?;
+/// let Scan::Points(mut points) = open_scan(&path)? else { panic!("an XYZ file is points") };
+/// let mut chunk = PointChunk::default();
+/// assert_eq!(points.read_chunk(1024, &mut chunk)?, 3);
+/// assert_eq!(chunk.positions[2].z, 0.5);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn open_scan(path: &Path) -> Result<Scan> {
     let ext = extension(path);
     if !matches!(
@@ -230,6 +244,16 @@ pub fn open_scan(path: &Path) -> Result<Scan> {
 }
 
 /// Reads a mesh file (.obj or .ply with faces).
+///
+/// ```
+/// let dir = tempfile::tempdir()?;
+/// let path = dir.path().join("tri.obj");
+/// std::fs::write(&path, "g w1\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")?;
+/// let read = plumb::read::read_mesh(&path)?;
+/// assert_eq!((read.mesh.positions.len(), read.mesh.faces.len()), (3, 1));
+/// assert_eq!(read.mesh.groups, ["w1"]);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn read_mesh(path: &Path) -> Result<MeshRead> {
     match extension(path).as_str() {
         "obj" => obj::read_obj(path),
@@ -247,6 +271,16 @@ pub fn read_mesh(path: &Path) -> Result<MeshRead> {
 }
 
 /// Reads every point of a scan into one chunk (for tests and small files); a mesh scan yields its vertices.
+///
+/// ```
+/// let dir = tempfile::tempdir()?;
+/// let path = dir.path().join("bad.xyz");
+/// std::fs::write(&path, "0 0 0\n1 nan 0\n")?;
+/// // A NaN coordinate is an input error that names the file and the line.
+/// let err = plumb::read::read_all_points(&path).unwrap_err();
+/// assert!(err.to_string().contains("bad.xyz"), "{err}");
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn read_all_points(path: &Path) -> Result<PointChunk> {
     match open_scan(path)? {
         Scan::Mesh(m) => Ok(PointChunk {

@@ -7,8 +7,8 @@
 //! that surfaces built elsewhere (a wall 25 cm off) end up with zero weight.
 
 use super::target::Target;
-use crate::spatial::Knn;
 use crate::geom::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use crate::spatial::Knn;
 use nalgebra::{Matrix6, Vector6};
 use rayon::prelude::*;
 

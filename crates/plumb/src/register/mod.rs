@@ -10,8 +10,10 @@
 
 pub mod coarse;
 pub mod icp;
+pub mod pose;
 pub mod target;
 
+pub use pose::best_pose;
 pub use target::{sample_surfaces, Target};
 
 use crate::clean::normals::estimate_normals;

@@ -26,25 +26,6 @@ impl Target {
     }
 }
 
-/// Even-odd point-in-polygon over all rings, so holes (inner rings) are excluded.
-pub fn inside_rings(rings: &[Vec<Point2<f64>>], q: &Point2<f64>) -> bool {
-    let mut inside = false;
-    for ring in rings {
-        let n = ring.len();
-        for i in 0..n {
-            let a = ring[i];
-            let b = ring[(i + 1) % n];
-            if (a.y > q.y) != (b.y > q.y) {
-                let x = a.x + (q.y - a.y) / (b.y - a.y) * (b.x - a.x);
-                if q.x < x {
-                    inside = !inside;
-                }
-            }
-        }
-    }
-    inside
-}
-
 /// Most target samples, whatever the design's area: 16 M samples (about 1 GB with the k-d
 /// tree) is a 6 400 m² skin at 2 cm, above every real house in `shared/data/ifc` (Duplex, the
 /// largest, needs 12.8 M), so their registration is unchanged; a larger design is sampled
@@ -100,7 +81,7 @@ pub fn sample_surfaces(surfaces: &[Surface], spacing: f64) -> Target {
                     break;
                 }
                 let q = Point2::new(u, v);
-                if inside_rings(&surf.rings, &q) {
+                if crate::geom::point_in_surface(&surf.rings, &q) {
                     t.points.push(surf.frame.to_3d(&q));
                     t.normals.push(surf.frame.normal);
                     t.surface.push(si as u32);

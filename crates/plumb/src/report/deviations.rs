@@ -3,19 +3,14 @@
 //! design surfaces triangulated, holes kept, coloured by verdict).
 
 use super::{Report, Status, SurfaceReport};
-use crate::spatial::Knn;
 use crate::design::Surface;
 use crate::error::Result;
-use crate::geom::{Point2, Point3};
+use crate::geom::{point_in_surface, Point2, Point3};
 use crate::mesh::{Face, Mesh};
-use crate::register::target::inside_rings;
-use rayon::prelude::*;
 use std::path::Path;
 
 /// The colour ramp saturates at this distance, metres.
 pub const RAMP_M: f64 = 0.05;
-/// Spacing of the design samples used to find a point's nearest surface, metres.
-const SAMPLE_M: f64 = 0.05;
 
 /// Verdict colours shared by the PLY and the HTML.
 pub fn status_rgb(s: &SurfaceReport) -> [u8; 3] {
@@ -55,56 +50,8 @@ pub fn ramp(d: f64) -> [u8; 3] {
     out.map(|c| c.round().clamp(0.0, 255.0) as u8)
 }
 
-/// Signed distance of `p` to surface `s`: the height above its plane when `p` projects into
-/// the polygon, else the distance to the polygon's boundary, signed by the side of the plane.
-pub fn signed_distance(s: &Surface, p: &Point3<f64>) -> f64 {
-    let h = s.frame.height(p);
-    let q = s.frame.to_2d(p);
-    if inside_rings(&s.rings, &q) {
-        return h;
-    }
-    let e = crate::judge::flatness::boundary_distance(&s.rings, &q);
-    let d = (h * h + e * e).sqrt();
-    if h < 0.0 {
-        -d
-    } else {
-        d
-    }
-}
-
-/// Per point, the signed distance to the design: to its assigned surface when it has one,
-/// else to the surface of the nearest design sample.
-pub fn point_distances(
-    positions: &[Point3<f64>],
-    surfaces: &[Surface],
-    assigned: &[Vec<u32>],
-) -> Vec<f32> {
-    let mut owner: Vec<Option<u32>> = vec![None; positions.len()];
-    for (si, pts) in assigned.iter().enumerate() {
-        for &i in pts {
-            if let Some(o) = owner.get_mut(i as usize) {
-                o.get_or_insert(si as u32);
-            }
-        }
-    }
-    let target = crate::register::sample_surfaces(surfaces, SAMPLE_M);
-    let knn = Knn::new(&target.points);
-    positions
-        .par_iter()
-        .zip(owner.par_iter())
-        .map(|(p, o)| {
-            let si = o.or_else(|| {
-                let (k, _) = knn.nearest(p);
-                target.surface.get(k).copied()
-            });
-            si.and_then(|si| surfaces.get(si as usize))
-                .map_or(f32::NAN, |s| signed_distance(s, p) as f32)
-        })
-        .collect()
-}
-
 /// Writes `deviations.ply`: x y z (double), red green blue, `scalar_distance` (float, metres),
-/// from the distances of [`point_distances`].
+/// from the distances of [`crate::measure::deviation::point_distances`].
 pub fn write_deviations(path: &Path, positions: &[Point3<f64>], d: &[f32]) -> Result<()> {
     let colors: Vec<[u8; 3]> = d
         .iter()
@@ -162,7 +109,7 @@ pub fn triangulate_rings(rings: &[Vec<Point2<f64>>]) -> (Vec<Point2<f64>>, Vec<[
             let [pa, pb, pc] = [a, b, c].map(|i| verts.get(i).copied());
             let (pa, pb, pc) = (pa?, pb?, pc?);
             let centre = Point2::from((pa.coords + pb.coords + pc.coords) / 3.0);
-            inside_rings(rings, &centre).then_some([a as u32, b as u32, c as u32])
+            point_in_surface(rings, &centre).then_some([a as u32, b as u32, c as u32])
         })
         .collect();
     (verts, tris)
@@ -202,29 +149,7 @@ pub fn write_design_foul(path: &Path, report: &Report, surfaces: &[Surface]) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geom::{PlaneFrame, UnitVector3, Vector3};
-
-    fn square_with_hole() -> Surface {
-        let frame = PlaneFrame::with_surface_axes(
-            Point3::origin(),
-            UnitVector3::new_normalize(Vector3::new(0.0, -1.0, 0.0)),
-        );
-        let p = |x, y| Point2::new(x, y);
-        Surface {
-            id: "w1:0".into(),
-            element: 0,
-            frame,
-            rings: vec![
-                vec![p(0., 0.), p(4., 0.), p(4., 3.), p(0., 3.)],
-                vec![p(1., 1.), p(1., 2.), p(2., 2.), p(2., 1.)],
-            ],
-            centroid: frame.to_3d(&p(2.0, 1.5)),
-            area: 11.0,
-            extent: [[0., 4.], [0., 3.]],
-            zone: None,
-            zone_kind: None,
-        }
-    }
+    use crate::measure::deviation::tests::square_with_hole;
 
     #[test]
     fn holes_stay_open_and_area_is_kept() {
@@ -255,29 +180,11 @@ mod tests {
     }
 
     #[test]
-    fn signed_distances_inside_and_beside() {
-        let s = square_with_hole();
-        let n = s.frame.normal.into_inner();
-        let on = s.frame.to_3d(&Point2::new(3.0, 2.5));
-        assert!((signed_distance(&s, &(on + n * 0.02)) - 0.02).abs() < 1e-12);
-        assert!((signed_distance(&s, &(on - n * 0.03)) + 0.03).abs() < 1e-12);
-        // In the hole, 0.5 m from its edge and 0.04 m in front.
-        let hole = s.frame.to_3d(&Point2::new(1.5, 1.5)) + n * 0.04;
-        let d = signed_distance(&s, &hole);
-        assert!(
-            (d - (0.5f64.powi(2) + 0.04f64.powi(2)).sqrt()).abs() < 1e-12,
-            "{d}"
-        );
-        let all = point_distances(&[on + n * 0.01, hole], &[s], &[vec![]]);
-        assert!((all[0] - 0.01).abs() < 1e-6 && (all[1] as f64 - d).abs() < 1e-6);
-    }
-
-    #[test]
     fn ply_headers_carry_the_scalar_field_and_colours() {
         let dir = tempfile::tempdir().unwrap();
         let s = square_with_hole();
         let pts = vec![Point3::new(1.0, 0.02, 1.0), Point3::new(3.0, -0.01, 2.0)];
-        let d = point_distances(&pts, std::slice::from_ref(&s), &[vec![0, 1]]);
+        let d = vec![-0.02f32, 0.01];
         let p = dir.path().join("deviations.ply");
         write_deviations(&p, &pts, &d).unwrap();
         let bytes = std::fs::read(&p).unwrap();
@@ -288,11 +195,6 @@ mod tests {
         // 3 doubles + 3 bytes + 1 float per point after the header.
         let body = bytes.len() - (text.find("end_header\n").unwrap() + 11);
         assert_eq!(body, 2 * (24 + 3 + 4));
-        // The wall faces -y: a point at y = +0.02 is 2 cm behind it.
-        assert!(
-            (d[0] + 0.02).abs() < 1e-6 && (d[1] - 0.01).abs() < 1e-6,
-            "{d:?}"
-        );
         let mut r = crate::report::tests::sample_report();
         r.surfaces.truncate(1);
         let q = dir.path().join("design_foul.ply");

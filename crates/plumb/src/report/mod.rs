@@ -10,7 +10,11 @@ pub mod zip;
 
 use crate::design::{Design, Surface, ZoneKind};
 use crate::judge::evidence::{CheckVerdict, Evidence, EvidenceRules};
+use crate::judge::surface::{SurfaceEvidence, SurfaceJudgement};
 use serde::Serialize;
+
+pub use crate::geom::r6;
+pub use crate::judge::surface::Status;
 
 /// The contract's schema tag.
 pub const SCHEMA: &str = "plumb.report/1";
@@ -72,22 +76,6 @@ pub struct RegistrationInfo {
     pub fitness: f64,
     /// ICP iterations.
     pub iterations: usize,
-}
-
-/// Per-surface status, as in the contract.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Status {
-    /// Within limits beyond the measurement uncertainty.
-    Ok,
-    /// Out of limits beyond the measurement uncertainty.
-    OutOfLimits,
-    /// Within the uncertainty of a limit (ISO 14253-1): not proven either way.
-    Undecidable,
-    /// No scan region matched.
-    NotFound,
-    /// Matched, but too little was observed to measure it.
-    InsufficientCoverage,
 }
 
 /// The design side of a surface: what `plumb surfaces --json` prints for each surface.
@@ -340,8 +328,8 @@ pub struct ReportInputs<'a> {
     pub positions: &'a [crate::geom::Point3<f64>],
     /// The design surfaces, in report order.
     pub surfaces: &'a [Surface],
-    /// Indices into `positions` assigned to each surface.
-    pub assigned: &'a [Vec<u32>],
+    /// Signed distance of each of `positions` to the design, metres (NaN: no surface near).
+    pub deviations: &'a [f32],
     /// Creation time of the BCF topics (seconds since the epoch; the scan file's mtime keeps
     /// the archive reproducible).
     pub created_unix_s: u64,
@@ -365,22 +353,12 @@ pub fn write_all(
     let r = inp.report;
     json::write_report(&dir.join(FILES[0]), r)?;
     csv::write_surfaces_csv(&dir.join(FILES[1]), r)?;
-    let d = deviations::point_distances(inp.positions, inp.surfaces, inp.assigned);
-    html::write_html(&dir.join(FILES[2]), r, inp.surfaces, &d)?;
-    deviations::write_deviations(&dir.join(FILES[3]), inp.positions, &d)?;
+    let d = inp.deviations;
+    html::write_html(&dir.join(FILES[2]), r, inp.surfaces, d)?;
+    deviations::write_deviations(&dir.join(FILES[3]), inp.positions, d)?;
     deviations::write_design_foul(&dir.join(FILES[4]), r, inp.surfaces)?;
     bcf::write_bcf(&dir.join(FILES[5]), r, &bcf::rfc3339(inp.created_unix_s))?;
     Ok(FILES)
-}
-
-/// Rounds to 0.1 µm (or 1e-6 relative for unitless values): keeps the JSON readable and free of
-/// last-bit noise without losing any meaningful digit.
-pub fn r6(x: f64) -> f64 {
-    if x.is_finite() {
-        (x * 1e7).round() / 1e7
-    } else {
-        x
-    }
 }
 
 fn v3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
@@ -426,6 +404,47 @@ pub fn design_surface_report(design: &Design, s: &Surface) -> SurfaceReport {
         flatness: None,
         in_scope: true,
     }
+}
+
+/// The report of one judged surface: the design fields, what the stages found, and the
+/// judgement, rounded to the report's precision ([`r6`]).
+pub fn surface_report(
+    design: &Design,
+    s: &Surface,
+    ev: &SurfaceEvidence<'_>,
+    j: SurfaceJudgement,
+) -> SurfaceReport {
+    let mut r = design_surface_report(design, s);
+    r.side_kinds = Some(ev.kinds);
+    r.limits_m = Some(j.limits.map(|l| l.into_iter().map(r6).collect()));
+    r.status = j.status;
+    r.foul = j.foul;
+    r.flatness = j.flatness;
+    let Some(m) = ev.matched else {
+        return r;
+    };
+    r.scan_region = Some(m.region_label.clone());
+    r.match_distance_m = Some(r6(m.distance));
+    let Some(meas) = ev.measured else {
+        return r;
+    };
+    let design_dims = s.dims();
+    r.coverage = Some(r6(meas.coverage));
+    // Measured from where the element was located; reported from where it was designed.
+    r.offset_m = Some(r6(meas.offset + s.frame.normal.dot(&ev.shift)));
+    if ev.shift != crate::geom::Vector3::zeros() {
+        r.element_shift_m = Some([0, 1, 2].map(|k| r6(ev.shift[k])));
+    }
+    r.built_dims_m = Some(meas.built.map(|b| b.map(r6)));
+    r.delta_m = Some([0, 1].map(|k| meas.built[k].map(|b| r6(b - design_dims[k]))));
+    r.delta_pct = Some([0, 1].map(|k| {
+        meas.built[k]
+            .filter(|_| design_dims[k] > 0.0)
+            .map(|b| r6((b - design_dims[k]) / design_dims[k] * 100.0))
+    }));
+    r.uncertainty_m = Some(meas.uncertainty.map(r6));
+    r.ends = Some(meas.ends);
+    r
 }
 
 #[cfg(test)]

@@ -87,7 +87,10 @@ impl<const D: usize, V> CellGrid<D, V> {
 
     /// Occupied cells within `r` cells of `k` on every axis, in lexicographic key order.
     pub fn around(&self, k: [i64; D], r: i64) -> impl Iterator<Item = ([i64; D], &V)> {
-        self.block(k.map(|c| c.saturating_sub(r)), k.map(|c| c.saturating_add(r)))
+        self.block(
+            k.map(|c| c.saturating_sub(r)),
+            k.map(|c| c.saturating_add(r)),
+        )
     }
 }
 

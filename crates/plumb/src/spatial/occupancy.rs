@@ -1,9 +1,9 @@
 //! A sparse occupancy grid of a cloud with the directions of its normals, and the one question
 //! it answers for several stages: which side of a scanned sheet is open space.
 
+use super::CellGrid;
 use crate::cloud::PointCloud;
 use crate::geom::{is_level, Point3, Vector3};
-use super::CellGrid;
 
 /// Per cell, the distinct directions of its points' normals (sign-folded: PCA normals have
 /// none), so that a probe counts only on a face parallel to the one it looks for.
@@ -47,10 +47,12 @@ impl Occupancy {
     /// True when the cell of `p` holds a point on a face parallel to `n` (within 25°), or a
     /// point without a normal.
     pub(crate) fn hit(&self, p: &Point3<f64>, n: &[i8; 3]) -> bool {
-        self.cells.get(&self.cells.key(p.coords.into())).is_some_and(|list| {
-            list.iter()
-                .any(|o| *o == [0, 0, 0] || folded_cos(o, n) >= 0.9)
-        })
+        self.cells
+            .get(&self.cells.key(p.coords.into()))
+            .is_some_and(|list| {
+                list.iter()
+                    .any(|o| *o == [0, 0, 0] || folded_cos(o, n) >= 0.9)
+            })
     }
 
     /// Distance along `dir` from `p` to the first parallel sheet, searched from twice the cell
