@@ -1,0 +1,80 @@
+//! Which hits prove a place: samples another face of the element explains, and the faces
+//! across a move, weighted by their normals' share along it.
+
+use crate::design::Surface;
+use crate::geom::{polygon_distance, Point3, Vector3};
+use crate::spatial::Occupancy;
+
+/// Which samples seen at `from` land on another parallel face of the same element placed at
+/// `to` (within a cell of its plane and outline). Only another face: on its own face the
+/// overlap is what an element that grew shows in place and moved alike.
+pub(super) fn explained(
+    occ: &Occupancy,
+    surfaces: &[&Surface],
+    samples: &[(Point3<f64>, [i8; 3])],
+    from: &Vector3<f64>,
+    to: &Vector3<f64>,
+) -> Vec<bool> {
+    let tol = occ.cell();
+    samples
+        .iter()
+        .map(|(p, n)| {
+            let q = p + from;
+            let qn = Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
+            let l = qn.norm();
+            let local = q - to;
+            l > 0.0
+                && occ.hit(&q, n)
+                && surfaces.iter().any(|s| {
+                    (s.frame.normal.dot(&qn) / l).abs() >= 0.9
+                        && s.frame.height(p).abs() > tol
+                        && s.frame.height(&local).abs() <= tol
+                        && polygon_distance(&s.rings, &s.frame.to_2d(&local)) <= tol
+                })
+        })
+        .collect()
+}
+
+/// True when the samples on faces across the move `from → to` (weighted by the square of
+/// their normal's share along it) are mostly unseen at `from` and mostly seen at `to`. Each
+/// place comes with the samples whose hits there the other place explains, which count for
+/// neither.
+pub(super) fn absent_across(
+    occ: &Occupancy,
+    samples: &[(Point3<f64>, [i8; 3])],
+    (from, claimed_from): (&Vector3<f64>, &[bool]),
+    (to, claimed_to): (&Vector3<f64>, &[bool]),
+) -> bool {
+    let d = to - from;
+    let len = d.norm();
+    if len.is_nan() || len <= 0.0 {
+        return false;
+    }
+    let d = d / len;
+    let (mut total, mut at_from, mut at_to) = (0.0, 0.0, 0.0);
+    for (i, (p, n)) in samples.iter().enumerate() {
+        let c = share_along(n, &d);
+        total += c;
+        if !claimed_from.get(i).copied().unwrap_or(false) && occ.hit(&(p + from), n) {
+            at_from += c;
+        }
+        if !claimed_to.get(i).copied().unwrap_or(false) && occ.hit(&(p + to), n) {
+            at_to += c;
+        }
+    }
+    total >= 8.0 && at_to >= 0.2 * total && at_from <= 0.25 * at_to
+}
+
+/// Squared share of a quantised normal along axis `k` (1 for a face facing along it).
+pub(super) fn axis_share(n: &[i8; 3], k: usize) -> f64 {
+    share_along(n, &Vector3::ith(k, 1.0))
+}
+
+/// Squared share of a quantised normal along the unit direction `d` (0 for no normal).
+fn share_along(n: &[i8; 3], d: &Vector3<f64>) -> f64 {
+    let l2: i32 = n.iter().map(|&x| x as i32 * x as i32).sum();
+    if l2 == 0 {
+        return 0.0;
+    }
+    (n[0] as f64 * d.x + n[1] as f64 * d.y + n[2] as f64 * d.z).powi(2) / l2 as f64
+}
