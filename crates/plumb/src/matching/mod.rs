@@ -98,6 +98,46 @@ pub struct Matching {
 
 /// Matches design surfaces to scan regions (see the module docs). `regions[i].id` must be `i`'s
 /// id as returned by [`crate::segment::cloud::grow_regions`].
+///
+/// ```
+/// use plumb::cloud::PointCloud;
+/// use plumb::design::surfaces::visible_surfaces;
+/// use plumb::geom::{Point3, Vector3};
+/// use plumb::matching::{match_surfaces, MatchOptions};
+/// use plumb::segment::cloud::{grow_regions, RegionOptions};
+///
+/// // The design: one wall, 4 m long, 0.2 m thick, 3 m high, its south face on y = 0.
+/// let dir = tempfile::tempdir()?;
+/// let obj = dir.path().join("wall.obj");
+/// let v = "v 0 0 0\nv 4 0 0\nv 4 0.2 0\nv 0 0.2 0\nv 0 0 3\nv 4 0 3\nv 4 0.2 3\nv 0 0.2 3\n";
+/// let f = "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
+/// std::fs::write(&obj, format!("g w1\n{v}{f}"))?;
+/// let design = plumb::check::read_design(&obj)?;
+/// let surfaces = visible_surfaces(&design, &Default::default());
+///
+/// // The scan: the south face only, every 2 cm, 3 mm in front of the design plane.
+/// let mut cloud = PointCloud::default();
+/// for i in 0..200 {
+///     for k in 0..150 {
+///         let p = Point3::new(0.01 + 0.02 * i as f64, -0.003, 0.01 + 0.02 * k as f64);
+///         cloud.positions.push(p);
+///         cloud.normals.push(Vector3::new(0.0, -1.0, 0.0));
+///     }
+/// }
+/// let opts = RegionOptions { radius: 0.05, ..Default::default() };
+/// let regions = grow_regions(&cloud, &opts);
+/// let matching = match_surfaces(&surfaces, &cloud, &regions, &MatchOptions::default());
+///
+/// for (s, m) in surfaces.iter().zip(&matching.per_surface) {
+///     // The scanned face is found, 3 mm off; the faces the scan never saw are not.
+///     let south = s.frame.normal.y < -0.99;
+///     assert_eq!(m.is_some(), south, "{}", s.id);
+///     if let Some(m) = m {
+///         assert!((m.distance - 0.003).abs() < 0.002, "{}", m.distance);
+///     }
+/// }
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn match_surfaces(
     surfaces: &[Surface],
     cloud: &PointCloud,
