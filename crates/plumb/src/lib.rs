@@ -33,6 +33,7 @@ pub mod clean;
 pub mod cloud;
 pub mod design;
 pub mod error;
+pub mod fit;
 pub mod geom;
 pub mod ifc;
 pub mod judge;

@@ -4,7 +4,8 @@
 //! is only a default: matching and registration compare normals by |cos|, so a wrong sign on
 //! an interior face does no harm.
 
-use crate::geom::{Matrix3, Point3, Vector3};
+use crate::fit::PlaneFit;
+use crate::geom::{Matrix3, Plane, Point3, UnitVector3, Vector3};
 use crate::spatial::Knn;
 use nalgebra::SymmetricEigen;
 
@@ -21,12 +22,12 @@ pub struct Normals {
 /// The PCA normal of a neighbourhood: the eigenvector of the smallest covariance eigenvalue,
 /// with the surface variation. `None` for fewer than 3 points.
 pub fn pca_normal(pts: &[Point3<f64>]) -> Option<(Vector3<f64>, f64)> {
-    pca(pts).map(|(n, c, _)| (n, c))
+    pca(pts).map(|(n, c, _, _)| (n, c))
 }
 
 /// Normal, surface variation and smallest eigenvalue of the scatter matrix (the sum of squared
-/// distances from the fitted plane).
-fn pca(pts: &[Point3<f64>]) -> Option<(Vector3<f64>, f64, f64)> {
+/// distances from the fitted plane), and the centroid.
+fn pca(pts: &[Point3<f64>]) -> Option<(Vector3<f64>, f64, f64, Vector3<f64>)> {
     if pts.len() < 3 {
         return None;
     }
@@ -45,7 +46,7 @@ fn pca(pts: &[Point3<f64>]) -> Option<(Vector3<f64>, f64, f64)> {
     let m = Matrix3::new(e[0], e[1], e[2], e[1], e[3], e[4], e[2], e[4], e[5]);
     let (n, l0, total) = smallest_eigen(&m).or_else(|| eigen_by_iteration(&m))?;
     let curv = if total > 0.0 { l0 / total } else { 0.0 };
-    Some((n, curv, l0))
+    Some((n, curv, l0, c))
 }
 
 /// The unit eigenvector of a symmetric positive semi-definite 3×3 matrix's smallest eigenvalue,
@@ -200,20 +201,17 @@ fn normal_of(
     centroid: &Vector3<f64>,
 ) -> (Vector3<f64>, f64) {
     let pts: Vec<Point3<f64>> = nb.filter_map(|j| positions.get(j).copied()).collect();
-    let Some(fit) = plane_fit(&pts) else {
+    let Some((fit, curvature)) = plane_fit(&pts) else {
         return (Vector3::z(), 1.0 / 3.0);
     };
     let fit = match positions.get(i) {
         // The curvature stays the neighbourhood's: the point still sits at an edge.
         Some(p) if fit.rms > (EDGE_RMS * noise).max(MIN_RMS) => {
-            sharp_fit(p, &pts, (INLIER * noise).max(MIN_INLIER)).map_or(fit, |s| PlaneFit {
-                curvature: fit.curvature,
-                ..s
-            })
+            sharp_fit(p, &pts, (INLIER * noise).max(MIN_INLIER)).unwrap_or(fit)
         }
         _ => fit,
     };
-    orient(fit, positions.get(i), centroid)
+    orient(&fit, curvature, positions.get(i), centroid)
 }
 
 /// A neighbourhood's plane fit counts as straddling an edge beyond this multiple of the noise.
@@ -224,23 +222,22 @@ const INLIER: f64 = 2.5;
 const MIN_RMS: f64 = 1e-4;
 const MIN_INLIER: f64 = 5e-4;
 
-/// A least-squares plane through a neighbourhood.
-#[derive(Debug, Clone, Copy)]
-struct PlaneFit {
-    normal: Vector3<f64>,
-    /// Surface variation λ0 / (λ0 + λ1 + λ2).
-    curvature: f64,
-    /// RMS distance of the points from the plane, m.
-    rms: f64,
-}
-
-fn plane_fit(pts: &[Point3<f64>]) -> Option<PlaneFit> {
-    let (normal, curvature, l0) = pca(pts)?;
-    Some(PlaneFit {
-        normal,
+/// A least-squares plane through a neighbourhood, by the closed-form eigen-solve (its normal's
+/// sign is left to [`orient`]), with its surface variation λ0 / (λ0 + λ1 + λ2). Measurement's
+/// fits ([`crate::fit`]) use an iterative solve: one solver for both would change results.
+fn plane_fit(pts: &[Point3<f64>]) -> Option<(PlaneFit, f64)> {
+    let (normal, curvature, l0, c) = pca(pts)?;
+    let centroid = Point3::from(c);
+    Some((
+        PlaneFit {
+            // `pca` divides the normal by its length: unit already.
+            plane: Plane::from_point_normal(&centroid, UnitVector3::new_unchecked(normal)),
+            centroid,
+            rms: (l0 / pts.len() as f64).sqrt(),
+            inliers: pts.len(),
+        },
         curvature,
-        rms: (l0 / pts.len() as f64).sqrt(),
-    })
+    ))
 }
 
 /// The scan's noise across a face: the median RMS of the plane fits of a spread-out sample of
@@ -259,7 +256,7 @@ fn plane_noise(
                 .into_iter()
                 .filter_map(|j| positions.get(j).copied())
                 .collect();
-            plane_fit(&pts).map(|f| f.rms)
+            plane_fit(&pts).map(|(f, _)| f.rms)
         })
         .collect();
     if rms.is_empty() {
@@ -311,17 +308,24 @@ fn sharp_fit(p: &Point3<f64>, pts: &[Point3<f64>], tol: f64) -> Option<PlaneFit>
             .filter(|d| n.dot(d).abs() <= tol)
             .map(|d| p + d),
     );
-    plane_fit(&face)
+    plane_fit(&face).map(|(f, _)| f)
 }
 
-fn orient(fit: PlaneFit, p: Option<&Point3<f64>>, centroid: &Vector3<f64>) -> (Vector3<f64>, f64) {
+/// The fit's normal pointing away from the cloud's centroid at `p`, with `curvature`.
+fn orient(
+    fit: &PlaneFit,
+    curvature: f64,
+    p: Option<&Point3<f64>>,
+    centroid: &Vector3<f64>,
+) -> (Vector3<f64>, f64) {
+    let normal = fit.plane.normal.into_inner();
     let p = p.map_or(*centroid, |p| p.coords);
-    let n = if fit.normal.dot(&(p - centroid)) < 0.0 {
-        -fit.normal
+    let n = if normal.dot(&(p - centroid)) < 0.0 {
+        -normal
     } else {
-        fit.normal
+        normal
     };
-    (n, fit.curvature)
+    (n, curvature)
 }
 
 #[cfg(test)]

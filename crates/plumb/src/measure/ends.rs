@@ -1,0 +1,255 @@
+//! Locating the ends of a surface's sides, from an observed edge or a bounding surface's built
+//! plane, with each end's uncertainty and the design-to-built map between the two passes.
+
+use super::bounds::Bounds;
+use super::edges::{observed_edge, stops_at};
+use super::end_model::{axis_point, EndInfo};
+use super::{EndSource, MeasureOptions};
+use crate::cloud::PointCloud;
+use crate::design::Surface;
+use crate::fit::PlaneFit;
+use crate::geom::{segment_distance, Plane, Point2, Point3};
+
+/// How near an end line a bounding surface's points must be seen, metres.
+const BOUND_REACH: f64 = 0.3;
+/// How many of them.
+const BOUND_POINTS: usize = 8;
+
+/// How far short of a crease its faces' points may stop, in point spacings: segmentation
+/// leaves out the blended-normal band along it, measured 1.0–1.1 neighbourhood radii wide
+/// (radius 2.5 spacings) and straddling the crease, so each face loses up to about 1.4.
+pub(super) const CREASE_GAP_SPACINGS: f64 = 1.5;
+
+/// A 1D affine map `x -> a + b·x` from design to built coordinates along one axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Affine1 {
+    a: f64,
+    b: f64,
+}
+
+impl Affine1 {
+    pub(super) const IDENTITY: Affine1 = Affine1 { a: 0.0, b: 1.0 };
+
+    fn apply(&self, x: f64) -> f64 {
+        self.a + self.b * x
+    }
+
+    pub(super) fn inverse(&self, y: f64) -> f64 {
+        (y - self.a) / self.b
+    }
+}
+
+/// The ends of both sides of one surface as found.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Ends {
+    pos: [[Option<f64>; 2]; 2],
+    pub(super) built: [Option<f64>; 2],
+    pub(super) unc: [f64; 2],
+    pub(super) ends: [[EndSource; 2]; 2],
+}
+
+impl Ends {
+    /// The design→built map along `axis`: both ends found gives the full map, one end a shift.
+    pub(super) fn affine(&self, axis: usize, info: &[EndInfo; 2]) -> Affine1 {
+        let [d0, d1] = [info[0].design, info[1].design];
+        match self.pos[axis] {
+            [Some(b0), Some(b1)] if (d1 - d0).abs() > 1e-9 => {
+                let b = (b1 - b0) / (d1 - d0);
+                if b > 0.2 {
+                    Affine1 { a: b0 - b * d0, b }
+                } else {
+                    Affine1::IDENTITY
+                }
+            }
+            [Some(b0), None] => Affine1 { a: b0 - d0, b: 1.0 },
+            [None, Some(b1)] => Affine1 { a: b1 - d1, b: 1.0 },
+            _ => Affine1::IDENTITY,
+        }
+    }
+}
+
+/// What finding the ends of one surface needs.
+pub(super) struct EndContext<'a> {
+    pub(super) s: &'a Surface,
+    pub(super) frame: &'a crate::geom::PlaneFrame,
+    pub(super) surfaces: &'a [Surface],
+    pub(super) bounds: &'a Bounds<'a>,
+    pub(super) cloud: &'a PointCloud,
+    pub(super) assigned: &'a [Vec<u32>],
+    pub(super) opts: &'a MeasureOptions,
+    pub(super) sigma_pt: f64,
+}
+
+impl EndContext<'_> {
+    /// Whether bounding surface `j`'s built plane can place the end `line`: it is seen over a
+    /// fair share of its polygon, or a few of its points lie on it within [`BOUND_REACH`] of
+    /// the line. A plane fitted to a few points elsewhere says nothing about this end: under
+    /// occlusion a wall's hidden inner face may be matched to a few points near its design
+    /// plane far from the window it bounds, while the wall was built 6 cm off.
+    fn seen_near(&self, j: usize, line: &[Point3<f64>; 2]) -> bool {
+        if self.bounds.well_seen.get(j).copied().unwrap_or(false) {
+            return true;
+        }
+        let (Some(Some(fit)), Some(idx)) = (self.bounds.fits.get(j), self.assigned.get(j)) else {
+            return false;
+        };
+        let tol = (4.0 * fit.rms).max(0.01);
+        idx.iter()
+            .filter_map(|&k| self.cloud.positions.get(k as usize))
+            .filter(|p| fit.plane.signed_distance(p).abs() <= tol)
+            .filter(|p| segment_distance(p, &line[0], &line[1]) <= BOUND_REACH)
+            .take(BOUND_POINTS)
+            .count()
+            >= BOUND_POINTS
+    }
+
+    /// The end bands of `info` (bands along axis `other`) mapped onto the built surface by
+    /// that axis' map `m`, and kept clear of the perpendicular ends.
+    fn built_bands(&self, info: &EndInfo, other: usize, m: &Affine1) -> Vec<(f64, f64)> {
+        let (s, opts) = (self.s, self.opts);
+        let across = [m.apply(s.extent[other][0]), m.apply(s.extent[other][1])];
+        // Keep clear of the perpendicular ends, where the neighbouring faces' points are.
+        let inset = (1.5 * opts.spacing).min(0.2 * (across[1] - across[0]).abs());
+        info.bands
+            .iter()
+            .map(|&(lo, hi)| {
+                (
+                    m.apply(lo).max(across[0] + inset),
+                    m.apply(hi).min(across[1] - inset),
+                )
+            })
+            .filter(|(lo, hi)| hi > lo)
+            .collect()
+    }
+
+    /// Finds every end, with the end bands of each side mapped by the other axis' map.
+    #[allow(clippy::needless_range_loop)] // `axis` indexes several per-axis arrays at once.
+    pub(super) fn ends(
+        &self,
+        infos: &[[EndInfo; 2]; 2],
+        pts2: &[Point2<f64>],
+        map: &[Affine1; 2],
+    ) -> Ends {
+        let (s, opts) = (self.s, self.opts);
+        let mut out = Ends {
+            pos: [[None; 2]; 2],
+            built: [None; 2],
+            unc: [0.0; 2],
+            ends: [[EndSource::Unobserved; 2]; 2],
+        };
+        for axis in 0..2 {
+            let other = 1 - axis;
+            let mut sig = [0.0; 2];
+            for e in 0..2 {
+                let info = &infos[axis][e];
+                let bands = self.built_bands(info, other, &map[other]);
+                let sign = if e == 1 { 1.0 } else { -1.0 };
+                let window = info.design + sign * (opts.search_margin - 2.0 * opts.spacing);
+                let edge = observed_edge(pts2, axis, e == 1, &bands, opts)
+                    .filter(|x| sign * (x.0 - window) < 0.0);
+                let [lo, hi] = s.extent[other];
+                let line = [lo, hi].map(|x| s.frame.to_3d(&axis_point(axis, info.design, x)));
+                let seen_near = |j: usize| self.seen_near(j, &line);
+                let bound = bounding_position(
+                    s,
+                    self.frame,
+                    axis,
+                    info,
+                    self.surfaces,
+                    self.bounds.fits,
+                    &seen_near,
+                );
+                // An edge found where the design has a crease stops short of the crease
+                // itself by anything up to the blended band: that one-sided gap is part of
+                // the end's uncertainty (a rectangular distribution over it).
+                let crease_gap = CREASE_GAP_SPACINGS * opts.spacing / 3f64.sqrt();
+                // Positive: the observed edge lies beyond (outward of) the other position.
+                let beyond = |x: f64, of: f64| sign * (x - of);
+                let pick = match (edge, bound, info.flush) {
+                    (_, Some(b), true) => Some((b, EndSource::BoundingPlane)),
+                    (_, None, true) => None,
+                    // Points running past the bounding plane: the design's neighbour is not
+                    // where this face ends any more (a moved partition); the points are the
+                    // evidence.
+                    // Unless the points stop at it and resume farther out: those lie beyond
+                    // the body of a neighbour that stands there (a strip's window reaching
+                    // through a column moved onto it picks up the next bay's strip).
+                    (Some(x), Some(b), false)
+                        if beyond(x.0, b.0) > opts.agree_tol
+                            && !stops_at(pts2, axis, e == 1, &bands, b.0, opts.spacing) =>
+                    {
+                        Some(((x.0, x.1.hypot(crease_gap)), EndSource::Edge))
+                    }
+                    // Short of it or agreeing: the face runs to its neighbour, the rest is shadow.
+                    (_, Some(b), false) => Some((b, EndSource::BoundingPlane)),
+                    // Points stopping short of a free end prove nothing: the rest may lie in a
+                    // scan shadow — behind furniture, or seen by no station, where no occluder
+                    // was scanned at all. Only an edge at or beyond the design end is observed.
+                    // An end the design closes with a perpendicular face is a crease, and
+                    // crease points are left out above: the points stop up to a spacing or
+                    // two short of it. Without that face's plane only points reaching the
+                    // design end show where it is.
+                    (Some(x), None, false) if !info.bounding.is_empty() => {
+                        let short = -beyond(x.0, info.design) > 0.5 * opts.spacing;
+                        (!short).then_some(((x.0, x.1.hypot(crease_gap)), EndSource::Edge))
+                    }
+                    (Some(x), None, false) => {
+                        let short = -beyond(x.0, info.design) > opts.agree_tol;
+                        (!short).then_some((x, EndSource::Edge))
+                    }
+                    (None, None, false) => None,
+                };
+                if let Some(((p, sg), src)) = pick {
+                    out.pos[axis][e] = Some(p);
+                    // Plus a systematic part: every end sits on voxel centroids, which near a
+                    // crease blend the two faces; a sixth of the spacing per end (3 mm at 2 cm)
+                    // is what the generated cases show beside the statistical part.
+                    let systematic = opts.spacing / 6.0;
+                    sig[e] = sg.max(self.sigma_pt / 4.0).hypot(systematic);
+                    out.ends[axis][e] = src;
+                }
+            }
+            if let [Some(p0), Some(p1)] = out.pos[axis] {
+                out.built[axis] = Some(p1 - p0);
+                out.unc[axis] = 2.0 * (sig[0] * sig[0] + sig[1] * sig[1]).sqrt();
+            }
+        }
+        out
+    }
+}
+
+/// The end position from the built plane of an observed bounding surface, at mid-side.
+fn bounding_position(
+    s: &Surface,
+    frame: &crate::geom::PlaneFrame,
+    axis: usize,
+    info: &EndInfo,
+    surfaces: &[Surface],
+    fits: &[Option<PlaneFit>],
+    seen_near: &dyn Fn(usize) -> bool,
+) -> Option<(f64, f64)> {
+    let other = 1 - axis;
+    let mid = 0.5 * (s.extent[other][0] + s.extent[other][1]);
+    let dir = if axis == 0 { frame.u } else { frame.v };
+    let odir = if axis == 0 { frame.v } else { frame.u };
+    let best = info
+        .bounding
+        .iter()
+        .filter_map(|&j| fits[j].map(|f| (j, f)))
+        .filter(|&(j, _)| seen_near(j))
+        .max_by_key(|(_, f)| f.inliers)?;
+    let (j, f) = best;
+    let t = &surfaces[j];
+    // The bounding face's built position, with its design direction: a slab edge 0.2 m tall or
+    // a 5 cm strip pins its offset well but not its tilt, and a tilt extrapolated to the middle
+    // of a 3 m wall would move the end by centimetres.
+    let plane = Plane::from_point_normal(&f.centroid, t.frame.normal);
+    let base = frame.origin + odir.into_inner() * mid;
+    let den = plane.normal.dot(&dir);
+    if den.abs() < 0.5 {
+        return None;
+    }
+    let x = (plane.offset - plane.normal.dot(&base.coords)) / den;
+    let sigma = (f.rms / (f.inliers as f64).sqrt()).max(0.5e-3);
+    Some((x, sigma))
+}
