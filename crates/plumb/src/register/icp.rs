@@ -158,61 +158,21 @@ fn icp_hinted(
     hints.resize(src.len(), usize::MAX);
     let mut settled = false;
     let src_centroid = centroid(src);
+    let pairing = Pairing {
+        src,
+        src_normals,
+        signed,
+        target,
+        tree,
+        cos_min,
+    };
     while it < p.max_iterations {
         it += 1;
         // The linearisation is about the centroid so that design coordinates far from the
         // origin do not make the rotation columns of the system huge.
         let c = (t * src_centroid).coords;
         let radius = scale + p.search_slack;
-        // One pass per fixed-size chunk, summed in chunk order: parallel, yet the same sums
-        // (to the bit) for any number of threads.
-        let parts: Vec<Partial> = src
-            .par_chunks(ICP_CHUNK)
-            .zip(hints.par_chunks_mut(ICP_CHUNK))
-            .enumerate()
-            .map(|(ci, (chunk, hs))| {
-                let mut part = Partial::default();
-                for (o, (s, hint)) in chunk.iter().zip(hs.iter_mut()).enumerate() {
-                    let i = ci * ICP_CHUNK + o;
-                    let x = t * s;
-                    // After a sub-0.1 mm step the nearest sample changes for a handful of
-                    // points at most, and on the same plane, which leaves point-to-plane
-                    // residuals as they were: the last match is kept without a search. Each
-                    // point's nearest sample rarely moves far between iterations otherwise:
-                    // the last one found (even if rejected for its normal) seeds the search.
-                    let kept = settled
-                        .then(|| target.points.get(*hint))
-                        .flatten()
-                        .filter(|q| (x - *q).norm_squared() <= radius * radius)
-                        .map(|_| *hint);
-                    let Some(j) =
-                        kept.or_else(|| tree.nearest_within_hint(&x, radius, *hint).map(|m| m.0))
-                    else {
-                        continue;
-                    };
-                    *hint = j;
-                    let (Some(q), Some(nq)) = (target.points.get(j), target.normals.get(j)) else {
-                        continue;
-                    };
-                    let n = src_normals.get(i).map(|n| t.rotation * n);
-                    if n.is_some_and(|n| !normals_agree(nq, &n, is_signed(signed, i), cos_min)) {
-                        continue;
-                    }
-                    let r = (x - q).dot(nq);
-                    let w = tukey(r, scale);
-                    if w <= 0.0 {
-                        continue;
-                    }
-                    let a = (x.coords - c).cross(nq);
-                    part.add(&[a.x, a.y, a.z, nq.x, nq.y, nq.z], r, w);
-                }
-                part
-            })
-            .collect();
-        let mut total = Partial::default();
-        for part in parts {
-            total.merge(part);
-        }
+        let mut total = icp_pass(&pairing, t, c, radius, scale, settled, &mut hints);
         if total.res.len() < 6 {
             break;
         }
@@ -249,6 +209,88 @@ fn icp_hinted(
         converged,
     };
     (r, hints)
+}
+
+/// What one ICP pass pairs: the source points (normals, signs) with the target samples, and
+/// the normal agreement required.
+struct Pairing<'a> {
+    src: &'a [Point3<f64>],
+    src_normals: &'a [Vector3<f64>],
+    signed: &'a [bool],
+    target: &'a Target,
+    tree: &'a Knn,
+    cos_min: f64,
+}
+
+/// One pass of [`icp_hinted`] at pose `t` (linearised about `c`): pairs every source point
+/// within `radius`, updating its hint, and sums the Tukey-weighted Gauss-Newton system.
+fn icp_pass(
+    pairing: &Pairing,
+    t: Isometry3<f64>,
+    c: Vector3<f64>,
+    radius: f64,
+    scale: f64,
+    settled: bool,
+    hints: &mut [usize],
+) -> Partial {
+    let Pairing {
+        src,
+        src_normals,
+        signed,
+        target,
+        tree,
+        cos_min,
+    } = *pairing;
+    // One pass per fixed-size chunk, summed in chunk order: parallel, yet the same sums
+    // (to the bit) for any number of threads.
+    let parts: Vec<Partial> = src
+        .par_chunks(ICP_CHUNK)
+        .zip(hints.par_chunks_mut(ICP_CHUNK))
+        .enumerate()
+        .map(|(ci, (chunk, hs))| {
+            let mut part = Partial::default();
+            for (o, (s, hint)) in chunk.iter().zip(hs.iter_mut()).enumerate() {
+                let i = ci * ICP_CHUNK + o;
+                let x = t * s;
+                // After a sub-0.1 mm step the nearest sample changes for a handful of
+                // points at most, and on the same plane, which leaves point-to-plane
+                // residuals as they were: the last match is kept without a search. Each
+                // point's nearest sample rarely moves far between iterations otherwise:
+                // the last one found (even if rejected for its normal) seeds the search.
+                let kept = settled
+                    .then(|| target.points.get(*hint))
+                    .flatten()
+                    .filter(|q| (x - *q).norm_squared() <= radius * radius)
+                    .map(|_| *hint);
+                let Some(j) =
+                    kept.or_else(|| tree.nearest_within_hint(&x, radius, *hint).map(|m| m.0))
+                else {
+                    continue;
+                };
+                *hint = j;
+                let (Some(q), Some(nq)) = (target.points.get(j), target.normals.get(j)) else {
+                    continue;
+                };
+                let n = src_normals.get(i).map(|n| t.rotation * n);
+                if n.is_some_and(|n| !normals_agree(nq, &n, is_signed(signed, i), cos_min)) {
+                    continue;
+                }
+                let r = (x - q).dot(nq);
+                let w = tukey(r, scale);
+                if w <= 0.0 {
+                    continue;
+                }
+                let a = (x.coords - c).cross(nq);
+                part.add(&[a.x, a.y, a.z, nq.x, nq.y, nq.z], r, w);
+            }
+            part
+        })
+        .collect();
+    let mut total = Partial::default();
+    for part in parts {
+        total.merge(part);
+    }
+    total
 }
 
 /// Source points per chunk of an ICP pass (the unit of its deterministic parallel sums).

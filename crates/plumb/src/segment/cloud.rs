@@ -333,8 +333,14 @@ pub fn grow_regions(cloud: &PointCloud, opts: &RegionOptions) -> Vec<Region> {
     for (i, r) in regions.iter_mut().enumerate() {
         r.id = i;
     }
-    // The faces of a thin slab or wall are parallel planes a thickness apart: their normals'
-    // signs are what tells the ceiling below a slab from the floor above it.
+    set_facing(cloud, &mut regions, spacing);
+    regions
+}
+
+/// Each region's open side (`facing`), probed on an occupancy grid of the cloud: the faces of
+/// a thin slab or wall are parallel planes a thickness apart, and only their normals' signs
+/// tell the ceiling below a slab from the floor above it.
+fn set_facing(cloud: &PointCloud, regions: &mut [Region], spacing: f64) {
     let occ = Occupancy::new(cloud, (2.0 * spacing).max(0.03));
     regions.par_iter_mut().for_each(|r| {
         let step = (r.points.len() / FACING_PROBES).max(1);
@@ -346,7 +352,6 @@ pub fn grow_regions(cloud: &PointCloud, opts: &RegionOptions) -> Vec<Region> {
             .collect();
         r.facing = occ.open_side(&probes, &r.plane.normal, FACING_REACH);
     });
-    regions
 }
 
 /// Points of a region probed for its open side.

@@ -1,0 +1,150 @@
+//! The visible region of a plane into surfaces: a 10 µm opening splits touching parts, slivers
+//! are dropped, and each part gets a frame at its centroid with its rings in it.
+
+use super::planes::{ring_signed_area, PlaneRegion};
+use super::SurfaceOptions;
+use crate::design::Surface;
+use crate::geom::{PlaneFrame, Point2, Vector3};
+use geo::{Area, Centroid, Coord, LineString, MultiPolygon, Polygon};
+
+/// Morphological opening by 10 µm: the boolean difference can leave zero-width channels where
+/// two hidden sections touch along a line (a wall section against a column section), which would
+/// join parts that are not connected, e.g. a slab rim outside a wall to the room floor inside.
+/// Square (mitred) joins keep every corner, so dimensions move by well under a micrometre.
+pub(super) fn open_tiny(mp: &MultiPolygon<f64>) -> MultiPolygon<f64> {
+    use geo::algorithm::buffer::{Buffer, BufferStyle, LineJoin};
+    const D: f64 = 1e-5;
+    if mp.0.is_empty() {
+        return mp.clone();
+    }
+    let shrunk = mp.buffer_with_style(BufferStyle::new(-D).line_join(LineJoin::Miter(0.1)));
+    let opened = shrunk.buffer_with_style(BufferStyle::new(D).line_join(LineJoin::Miter(0.1)));
+    // The offsets leave collinear and near-duplicate vertices at the corners: drop them.
+    MultiPolygon::new(
+        opened
+            .0
+            .into_iter()
+            .map(|p| {
+                let (ext, holes) = p.into_inner();
+                Polygon::new(
+                    drop_collinear(&ext),
+                    holes.iter().map(drop_collinear).collect(),
+                )
+            })
+            .collect(),
+    )
+}
+
+/// The closed ring without vertices that lie within 0.1 µm of the line through their neighbours.
+fn drop_collinear(ring: &LineString<f64>) -> LineString<f64> {
+    let mut pts: Vec<Coord<f64>> = ring.0.clone();
+    if pts.len() > 1 && pts.first() == pts.last() {
+        pts.pop();
+    }
+    let mut changed = true;
+    while changed && pts.len() > 3 {
+        changed = false;
+        let n = pts.len();
+        for i in 0..n {
+            let (a, b, c) = (pts[(i + n - 1) % n], pts[i], pts[(i + 1) % n]);
+            let (ux, uy, vx, vy) = (b.x - a.x, b.y - a.y, c.x - a.x, c.y - a.y);
+            let len = (vx * vx + vy * vy).sqrt();
+            let off = if len > 0.0 {
+                (ux * vy - uy * vx).abs() / len
+            } else {
+                (ux * ux + uy * uy).sqrt()
+            };
+            if off < 1e-7 {
+                pts.remove(i);
+                changed = true;
+                break;
+            }
+        }
+    }
+    LineString::new(pts)
+}
+
+fn ring_perimeter(r: &[Coord<f64>]) -> f64 {
+    let n = r.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (r[i], r[(i + 1) % n]);
+            ((b.x - a.x).powi(2) + (b.y - a.y).powi(2)).sqrt()
+        })
+        .sum()
+}
+
+/// A ring's points without the closing repeat.
+fn open_ring(ls: &LineString<f64>) -> Vec<Coord<f64>> {
+    let mut v = ls.0.clone();
+    if v.len() > 1 && v.first() == v.last() {
+        v.pop();
+    }
+    v
+}
+
+fn is_sliver(ring: &[Coord<f64>], min_area: f64) -> bool {
+    let a = ring_signed_area(ring).abs();
+    a < min_area || a / ring_perimeter(ring).max(1e-300) < 1e-3
+}
+
+pub(super) fn build_surface(
+    poly: &Polygon<f64>,
+    reg: &PlaneRegion,
+    element: usize,
+    origin: &Vector3<f64>,
+    opts: &SurfaceOptions,
+) -> Option<Surface> {
+    let outer = open_ring(poly.exterior());
+    if outer.len() < 3 || is_sliver(&outer, opts.min_area) {
+        return None;
+    }
+    let holes: Vec<Vec<Coord<f64>>> = poly
+        .interiors()
+        .iter()
+        .map(open_ring)
+        .filter(|h| h.len() >= 3 && !is_sliver(h, opts.min_area))
+        .collect();
+    let cleaned = Polygon::new(
+        LineString::new(outer.clone()),
+        holes.iter().map(|h| LineString::new(h.clone())).collect(),
+    );
+    let area = cleaned.unsigned_area();
+    let c2 = cleaned.centroid()?;
+    let c_local = reg.frame.to_3d(&Point2::new(c2.x(), c2.y()));
+    let shift = |ring: &[Coord<f64>], ccw: bool| -> Vec<Point2<f64>> {
+        let mut r: Vec<Point2<f64>> = ring
+            .iter()
+            .map(|c| Point2::new(c.x - c2.x(), c.y - c2.y()))
+            .collect();
+        let signed: f64 = (0..r.len())
+            .map(|i| {
+                let (a, b) = (r[i], r[(i + 1) % r.len()]);
+                a.x * b.y - b.x * a.y
+            })
+            .sum();
+        if (signed > 0.0) != ccw {
+            r.reverse();
+        }
+        r
+    };
+    let mut rings = vec![shift(&outer, true)];
+    rings.extend(holes.iter().map(|h| shift(h, false)));
+    let mut extent = [[f64::INFINITY, f64::NEG_INFINITY]; 2];
+    for p in &rings[0] {
+        extent[0] = [extent[0][0].min(p.x), extent[0][1].max(p.x)];
+        extent[1] = [extent[1][0].min(p.y), extent[1][1].max(p.y)];
+    }
+    let centroid = c_local + origin;
+    Some(Surface {
+        id: String::new(),
+        element,
+        frame: PlaneFrame::with_surface_axes(centroid, reg.frame.normal),
+        rings,
+        centroid,
+        area,
+        extent,
+        zone: None,
+        zone_kind: None,
+    })
+}
