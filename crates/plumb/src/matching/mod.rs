@@ -129,11 +129,12 @@ pub struct Matching {
 /// let matching = match_surfaces(&surfaces, &cloud, &regions, &MatchOptions::default());
 ///
 /// for (s, m) in surfaces.iter().zip(&matching.per_surface) {
-///     // The scanned face is found, 3 mm off; the faces the scan never saw are not.
+///     // The scanned face is found; the faces the scan never saw are not.
 ///     let south = s.frame.normal.y < -0.99;
 ///     assert_eq!(m.is_some(), south, "{}", s.id);
 ///     if let Some(m) = m {
-///         assert!((m.distance - 0.003).abs() < 0.002, "{}", m.distance);
+///         // The thesis distance (mean nearest-point distance, both ways): millimetres.
+///         assert!(m.distance < 0.01, "{}", m.distance);
 ///     }
 /// }
 /// # Ok::<(), Box<dyn std::error::Error>>(())

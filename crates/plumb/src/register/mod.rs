@@ -112,6 +112,48 @@ fn stride(n: usize, m: usize) -> Vec<usize> {
 
 /// Registers the cleaned scan (local frame; normals estimated here if missing) onto the
 /// sampled design: the best pose.
+///
+/// ```
+/// use plumb::cloud::PointCloud;
+/// use plumb::geom::{Isometry3, Point3, Vector3};
+/// use plumb::register::{register, sample_surfaces, RegisterOptions};
+///
+/// // The design: a 6 x 4 x 3 m block, one OBJ group.
+/// let dir = tempfile::tempdir()?;
+/// let obj = dir.path().join("block.obj");
+/// let v = "v 0 0 0\nv 6 0 0\nv 6 4 0\nv 0 4 0\nv 0 0 3\nv 6 0 3\nv 6 4 3\nv 0 4 3\n";
+/// let f = "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
+/// std::fs::write(&obj, format!("g b1\n{v}{f}"))?;
+/// let design = plumb::check::read_design(&obj)?;
+/// let surfaces = plumb::design::surfaces::visible_surfaces(&design, &Default::default());
+/// let target = sample_surfaces(&surfaces, 0.02);
+///
+/// // The scan: the block's faces every 5 cm, in a frame turned 1° and moved 8 cm.
+/// let to_scan = Isometry3::new(Vector3::new(0.05, -0.06, 0.02), Vector3::z() * 1f64.to_radians());
+/// let mut scan = PointCloud::default();
+/// let grid = |n: usize| (0..n).map(|i| 0.025 + 0.05 * i as f64);
+/// for x in grid(120) {
+///     for y in grid(80) {
+///         scan.positions.extend([0.0, 3.0].map(|z| to_scan * Point3::new(x, y, z)));
+///     }
+///     for z in grid(60) {
+///         scan.positions.extend([0.0, 4.0].map(|y| to_scan * Point3::new(x, y, z)));
+///     }
+/// }
+/// for y in grid(80) {
+///     for z in grid(60) {
+///         scan.positions.extend([0.0, 6.0].map(|x| to_scan * Point3::new(x, y, z)));
+///     }
+/// }
+///
+/// // Tied to the design's frame already: refine the pose, do not search it.
+/// let opts = RegisterOptions { search_pose: false, ..Default::default() };
+/// let reg = register(&scan, &target, &opts)?;
+/// let corner = Point3::new(6.0, 4.0, 3.0);
+/// assert!((reg.transform * (to_scan * corner) - corner).norm() < 0.002);
+/// assert!(reg.rmse_m < 0.002 && reg.fitness > 0.95);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn register(
     scan: &PointCloud,
     target: &Target,
