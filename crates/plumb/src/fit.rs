@@ -19,6 +19,29 @@ pub struct PlaneFit {
     pub inliers: usize,
 }
 
+impl PlaneFit {
+    /// `plane` through `centroid` as the fit of `inliers`: their RMS residual over `n`.
+    fn of<'a>(
+        plane: Plane,
+        centroid: Point3<f64>,
+        points: impl Iterator<Item = &'a Point3<f64>>,
+        n: f64,
+        inliers: usize,
+    ) -> PlaneFit {
+        let rms = (points
+            .map(|p| plane.signed_distance(p).powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt();
+        PlaneFit {
+            plane,
+            centroid,
+            rms,
+            inliers,
+        }
+    }
+}
+
 /// Least-squares plane through points, refitted twice without points beyond 3 robust sigmas.
 pub fn fit_plane(points: &[Point3<f64>], orient: &UnitVector3<f64>) -> Option<PlaneFit> {
     let mut keep: Vec<Point3<f64>> = points.to_vec();
@@ -59,19 +82,15 @@ pub fn fixed_normal_fit(points: &[Point3<f64>], normal: UnitVector3<f64>) -> Opt
         .collect();
     let n = keep.len().max(1) as f64;
     let c = keep.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / n;
-    let plane = Plane::from_point_normal(&Point3::from(c), normal);
-    let rms = (keep
-        .iter()
-        .map(|p| plane.signed_distance(p).powi(2))
-        .sum::<f64>()
-        / n)
-        .sqrt();
-    Some(PlaneFit {
+    let centroid = Point3::from(c);
+    let plane = Plane::from_point_normal(&centroid, normal);
+    Some(PlaneFit::of(
         plane,
-        centroid: Point3::from(c),
-        rms,
-        inliers: keep.len(),
-    })
+        centroid,
+        keep.iter().copied(),
+        n,
+        keep.len(),
+    ))
 }
 
 fn pca_plane(points: &[Point3<f64>], orient: &UnitVector3<f64>) -> Option<PlaneFit> {
@@ -99,18 +118,13 @@ fn pca_plane(points: &[Point3<f64>], orient: &UnitVector3<f64>) -> Option<PlaneF
     let normal = UnitVector3::try_new(normal, 1e-12)?;
     let centroid = Point3::from(c);
     let plane = Plane::from_point_normal(&centroid, normal);
-    let rms = (points
-        .iter()
-        .map(|p| plane.signed_distance(p).powi(2))
-        .sum::<f64>()
-        / n)
-        .sqrt();
-    Some(PlaneFit {
+    Some(PlaneFit::of(
         plane,
         centroid,
-        rms,
-        inliers: points.len(),
-    })
+        points.iter(),
+        n,
+        points.len(),
+    ))
 }
 
 #[cfg(test)]
