@@ -16,7 +16,7 @@
 //! | match | [`matching`] | scan regions to design surfaces |
 //! | measure | [`measure`] | built side lengths, plane offset, coverage, per-point deviation |
 //! | judge | [`judge`] | tolerances, flatness, per-surface status, the evidence verdict |
-//! | report | [`report`], [`write`] | writes report.json, CSV, HTML, PLY heat maps, BCF |
+//! | report | [`report`], [`mod@write`] | writes report.json, CSV, HTML, PLY heat maps, BCF |
 //!
 //! Shared by the stages: [`geom`] (planes, frames, polygons, robust statistics), [`spatial`]
 //! (cell grids, k-d tree, occupancy, box tree), [`cloud`] and [`mesh`] (the data), [`progress`]

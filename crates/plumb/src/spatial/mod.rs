@@ -5,7 +5,7 @@
 //! - [`PackedGrid`]: points sorted by cell for fixed-radius queries (region growing);
 //! - [`Knn`]: the k-d tree for k-nearest and nearest-within queries (cleaning, normals, ICP),
 //!   with a cell-block shortcut for whole-cloud k-NN;
-//! - [`Occupancy`]: which cells hold a scanned sheet of which direction (open-side tests);
+//! - `Occupancy` (crate-internal): which cells hold a scanned sheet of which direction (open-side tests);
 //! - [`BoxTree`]: a bounding-volume hierarchy over element and face boxes (design preparation).
 //!
 //! Every answer is exact and deterministic: each index is tested against brute force.
