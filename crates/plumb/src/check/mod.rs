@@ -410,3 +410,69 @@ fn transform_cloud(cloud: &PointCloud, iso: &Isometry3<f64>) -> PointCloud {
         normals: cloud.normals.iter().map(|n| iso.rotation * n).collect(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::design::{Element, ZoneKind};
+
+    fn one_wall() -> PreparedDesign {
+        let design = Design {
+            elements: vec![Element {
+                name: "w1".into(),
+                mesh: Default::default(),
+                ifc_guid: Some("2O2Fr$t4X7Zf8NOew3FLOH".into()),
+                ifc_class: Some("IfcWall".into()),
+                storey: None,
+            }],
+        };
+        let mut s = crate::measure::deviation::tests::square_with_hole();
+        s.zone = Some("z_ext_1".into());
+        s.zone_kind = Some(ZoneKind::Exterior);
+        PreparedDesign {
+            design,
+            surfaces: vec![s],
+            skipped: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn scope_names_are_element_guid_class_and_zone() {
+        let d = one_wall();
+        let names = surface_names(&d.design, &d.surfaces[0]);
+        assert_eq!(
+            names,
+            [
+                "w1",
+                "2O2Fr$t4X7Zf8NOew3FLOH",
+                "IfcWall",
+                "z_ext_1",
+                "exterior"
+            ]
+        );
+        let scope = |p: &str| Scope {
+            patterns: vec![p.into()],
+        };
+        assert!(check_scope(&scope("IfcWall"), &d).is_ok());
+        assert!(check_scope(&Scope::default(), &d).is_ok());
+        // A typo is refused before any stage runs, naming the pattern.
+        let err = check_scope(&scope("z_in_7"), &d).unwrap_err().to_string();
+        assert!(err.contains("z_in_7"), "{err}");
+    }
+
+    #[test]
+    fn share_on_design_counts_each_point_once() {
+        // Point 1 is claimed twice, 9 is out of range (ignored), 2 and 3 by nobody.
+        let assigned = vec![vec![0, 1], vec![1, 9]];
+        assert_eq!(share_on_design(&assigned, 4), 0.5);
+        assert_eq!(share_on_design(&assigned, 0), 0.0);
+    }
+
+    #[test]
+    fn a_voxel_outside_its_range_is_a_usage_error() {
+        let mut opts = CheckOptions::new("missing.obj", "missing.las");
+        opts.voxel = 0.0;
+        let err = check(&opts, &crate::progress::Silent).unwrap_err();
+        assert!(matches!(err, Error::Usage(_)), "{err}");
+    }
+}
