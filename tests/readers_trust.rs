@@ -87,6 +87,20 @@ fn check(design: &Path, scan: &Path, out: &Path, limit: Duration, mem_mib: Optio
     )
 }
 
+/// `plumb check` of `scan` against the box design, within 60 s and 1 GiB, meets the bad-input
+/// contract ([`assert_clean_error`]), naming the scan.
+fn assert_refused(scan: &Path, needle: &str) {
+    let d = tempfile::tempdir().unwrap();
+    let r = check(
+        &design(d.path()),
+        scan,
+        &d.path().join("out"),
+        Duration::from_secs(60),
+        Some(1024),
+    );
+    assert_clean_error(&r, scan, needle);
+}
+
 /// Asserts the bad-input contract: exit 2, in time, one line naming `blame`, containing `needle`.
 fn assert_clean_error(r: &Run, blame: &Path, needle: &str) {
     assert!(!r.timed_out, "still running after {:?}", r.took);
@@ -549,14 +563,7 @@ fn laz_chunk_table_claiming_billions_of_chunks_is_refused() {
     // claimed chunk, 32 GB here, and the process aborted.
     let d = tempfile::tempdir().unwrap();
     let p = laz_with_chunk_count(d.path(), 2_023_071_091);
-    let r = check(
-        &design(d.path()),
-        &p,
-        &d.path().join("out"),
-        Duration::from_secs(60),
-        Some(1024),
-    );
-    assert_clean_error(&r, &p, "chunk table claims 2023071091 chunks");
+    assert_refused(&p, "chunk table claims 2023071091 chunks");
 }
 
 #[test]
@@ -626,14 +633,7 @@ fn laz_evlr_claiming_terabytes_is_refused() {
     let at = u64::from_le_bytes(bytes[235..243].try_into().unwrap()) as usize;
     bytes[at + 20..at + 28].copy_from_slice(&8_933_597_511_680u64.to_le_bytes());
     fs::write(&p, &bytes).unwrap();
-    let r = check(
-        &design(d.path()),
-        &p,
-        &d.path().join("out"),
-        Duration::from_secs(60),
-        Some(1024),
-    );
-    assert_clean_error(&r, &p, "claims 8933597511680 bytes");
+    assert_refused(&p, "claims 8933597511680 bytes");
 }
 
 #[test]
@@ -642,15 +642,7 @@ fn laz_layer_sizes_the_chunk_cannot_hold_are_refused() {
     // the LAZ 1.4 decoder sized a 3.9 GB buffer by one claim, and aborted under a memory limit.
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("fixtures/fuzz/corpus/las/regress-laz-layer-claim.laz");
-    let d = tempfile::tempdir().unwrap();
-    let r = check(
-        &design(d.path()),
-        &p,
-        &d.path().join("out"),
-        Duration::from_secs(60),
-        Some(1024),
-    );
-    assert_clean_error(&r, &p, "claims 18244616411 bytes of layers");
+    assert_refused(&p, "claims 18244616411 bytes of layers");
 }
 
 #[test]
