@@ -100,6 +100,9 @@ enum Cmd {
         /// Pack to print.
         name: Option<String>,
     },
+    /// Simulate a terrestrial laser scan of a design (ray-cast stations, range noise,
+    /// outliers, a ground plane): writes the scan and, per design surface, what the stations see.
+    Simulate(SimulateArgs),
     /// Generate the thesis case study, scan it, and check it: a complete run with no inputs.
     Demo {
         /// Where to write the generated inputs and the report.
@@ -112,6 +115,45 @@ enum Cmd {
         #[arg(long)]
         no_progress: bool,
     },
+}
+
+/// The arguments of `plumb simulate`.
+#[derive(clap::Args)]
+struct SimulateArgs {
+    /// Design model: .ifc or .obj (one group per element).
+    #[arg(long)]
+    design: PathBuf,
+    /// Zone model (.obj with z_in* rooms): rooms get a station each.
+    #[arg(long)]
+    zones: Option<PathBuf>,
+    /// Planned stations, one per line (`x y z` or `name x y z`, design frame, metres);
+    /// default: 8 round the design and one per room.
+    #[arg(long)]
+    stations: Option<PathBuf>,
+    /// The scan to write: .las, .laz or .ply.
+    #[arg(long)]
+    scan: PathBuf,
+    /// The truth to write (JSON): per design surface, its points and seen share.
+    #[arg(long)]
+    truth: PathBuf,
+    /// Angular step of each station's ray grid, degrees.
+    #[arg(long, default_value_t = 0.2)]
+    step: f64,
+    /// Range noise (standard deviation along the ray), metres.
+    #[arg(long, default_value_t = 0.003)]
+    noise: f64,
+    /// Share of the returns that are outliers.
+    #[arg(long, default_value_t = 0.005)]
+    outliers: f64,
+    /// No ground plane.
+    #[arg(long)]
+    no_ground: bool,
+    /// Seed of the noise and outliers.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Hide the progress bars.
+    #[arg(long)]
+    no_progress: bool,
 }
 
 /// Writes to stdout; a closed pipe (`plumb surfaces --json | head`) ends the program quietly
@@ -212,6 +254,7 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             }
             Ok(0)
         }
+        Cmd::Simulate(args) => simulate(args),
         Cmd::Demo {
             out,
             case,
@@ -231,6 +274,55 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             Ok(0)
         }
     }
+}
+
+/// `plumb simulate`: scan the design, write the scan and the truth, print what was seen.
+fn simulate(a: SimulateArgs) -> anyhow::Result<u8> {
+    let SimulateArgs {
+        design,
+        zones,
+        stations,
+        scan,
+        truth,
+        step,
+        noise,
+        outliers,
+        no_ground,
+        seed,
+        no_progress,
+    } = a;
+    let req = plumb_synth::simulate::SimRequest {
+        design,
+        zones,
+        stations,
+        scan,
+        truth,
+        options: plumb_synth::simulate::SimOptions {
+            step_deg: step,
+            range_noise_m: noise,
+            outlier_fraction: outliers,
+            ground: !no_ground,
+            seed,
+            ..Default::default()
+        },
+        placement: Default::default(),
+        coverage_cell_m: 0.05,
+    };
+    let bars = Bars::new(no_progress);
+    let t = plumb_synth::simulate::simulate_design(&req, bars.as_progress())?;
+    drop(bars);
+    let seen = t.surfaces.iter().filter(|s| s.seen_share > 0.5).count();
+    outln!(
+        "simulated {} points ({} outliers) from {} stations, {} rays; {seen} of {} design surfaces seen over half",
+        t.points,
+        t.outliers,
+        t.stations.len(),
+        t.rays,
+        t.surfaces.len()
+    );
+    outln!("scan: {}", req.scan.display());
+    outln!("truth: {}", req.truth.display());
+    Ok(0)
 }
 
 /// The LAZ reader turns a panic inside the `laz` decoder (its own assertions on corrupt point

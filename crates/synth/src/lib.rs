@@ -24,6 +24,7 @@ pub mod mesh_artefacts;
 pub mod params;
 pub mod pose;
 pub mod scan;
+pub mod simulate;
 pub mod truth;
 
 pub use building::{Building, ElementBox, ElementKind, IBox, OpeningBox, RoomBox};

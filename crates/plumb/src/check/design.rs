@@ -1,7 +1,7 @@
 //! The design branch of the check: read the design (OBJ or IFC), repair it, find its visible
 //! surfaces and assign their zones.
 
-use crate::design::{zones, Design, Surface};
+use crate::design::{zones, Design, Surface, Zone};
 use crate::error::{Error, Result};
 use crate::read;
 use std::path::Path;
@@ -15,6 +15,8 @@ pub struct PreparedDesign {
     pub surfaces: Vec<Surface>,
     /// What an IFC design could not build (entity id, type, why); empty for OBJ.
     pub skipped: Vec<String>,
+    /// The zones given (a zone model) or read (an IFC's spaces); empty when none were.
+    pub zones: Vec<Zone>,
 }
 
 /// Reads a design and computes its visible surfaces and zones.
@@ -43,6 +45,7 @@ pub fn prepare_design(path: &Path, zones_path: Option<&Path>) -> Result<Prepared
         design,
         surfaces,
         skipped: Vec::new(),
+        zones: zone_list.unwrap_or_default(),
     })
 }
 
@@ -64,20 +67,23 @@ fn prepare_ifc_design(path: &Path, zones_path: Option<&Path>) -> Result<Prepared
             "the design has no visible planar surfaces",
         ));
     }
-    match zones_path {
+    let zone_list = match zones_path {
         Some(z) => {
             let m = read::read_mesh(z)?;
             let zl = zones::zones_from_mesh(&m.mesh, z)?.zones;
             zones::assign_zones(&model.design, &mut surfaces, Some(&zl));
+            zl
         }
         None => {
             crate::ifc::zones::assign_ifc_zones(&model, &mut surfaces);
+            model.spaces.clone()
         }
-    }
+    };
     Ok(PreparedDesign {
         skipped: model.skipped.iter().map(ToString::to_string).collect(),
         design: model.design,
         surfaces,
+        zones: zone_list,
     })
 }
 

@@ -433,6 +433,7 @@ mod tests {
             design,
             surfaces: vec![s],
             skipped: Vec::new(),
+            zones: Vec::new(),
         }
     }
 

@@ -1,0 +1,175 @@
+//! `plumb simulate` end to end: read the design, place the stations, scan, and write the scan
+//! and its truth (both atomically).
+
+use super::{
+    auto_stations, read_stations, scene_of, simulate, stations::ground_level, surface_truth,
+    SimOptions, SimScan, Station, StationOptions, SurfaceSeen,
+};
+use plumb::check::{prepare_design, PreparedDesign};
+use plumb::error::{Error, Result};
+use plumb::progress::Progress;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Schema of the truth file.
+pub const TRUTH_SCHEMA: &str = "plumb.simulate/1";
+
+/// What to simulate and where to write it.
+#[derive(Debug, Clone)]
+pub struct SimRequest {
+    /// The design (`.ifc` or `.obj`).
+    pub design: PathBuf,
+    /// Optional zone model (rooms give stations when the design has no IfcSpaces).
+    pub zones: Option<PathBuf>,
+    /// Planned stations (one per line); `None`: placed automatically.
+    pub stations: Option<PathBuf>,
+    /// The scan to write: `.las`, `.laz` or `.ply`.
+    pub scan: PathBuf,
+    /// The truth JSON to write.
+    pub truth: PathBuf,
+    /// How the stations scan.
+    pub options: SimOptions,
+    /// How stations are placed automatically.
+    pub placement: StationOptions,
+    /// Cell of the seen-share grid on each surface, metres.
+    pub coverage_cell_m: f64,
+}
+
+/// The truth file.
+#[derive(Debug, Serialize)]
+pub struct SimTruth {
+    /// [`TRUTH_SCHEMA`].
+    pub schema: &'static str,
+    /// The design, as given.
+    pub design: String,
+    /// How the stations scanned.
+    pub options: SimOptions,
+    /// The stations.
+    pub stations: Vec<Station>,
+    /// Rays cast, and points written (outliers included).
+    pub rays: u64,
+    /// Points written.
+    pub points: usize,
+    /// Of those, outliers.
+    pub outliers: usize,
+    /// Cell of the seen-share grid, metres.
+    pub coverage_cell_m: f64,
+    /// Per design surface, in `plumb surfaces` order.
+    pub surfaces: Vec<SurfaceSeen>,
+}
+
+/// Runs the simulation and writes the scan and the truth; returns the truth.
+pub fn simulate_design(req: &SimRequest, progress: &dyn Progress) -> Result<SimTruth> {
+    check_request(req)?;
+    let prepared = prepare_design(&req.design, req.zones.as_deref())?;
+    let stations = match &req.stations {
+        Some(p) => read_stations(p)?,
+        None => auto_stations(&prepared.design, &prepared.zones, &req.placement),
+    };
+    if stations.is_empty() {
+        return Err(Error::unusable(&req.design, "no station could be placed"));
+    }
+    progress.start("scan", Some(stations.len() as u64));
+    let scene = scene_of(
+        &prepared.design,
+        ground_level(&prepared.design),
+        &req.options,
+    );
+    let scan = simulate(&scene, &stations, &req.options);
+    progress.finish("scan");
+    if scan.positions.is_empty() {
+        return Err(Error::unusable(
+            &req.design,
+            "the stations see nothing of the design",
+        ));
+    }
+    let truth = truth_of(req, &prepared, stations, &scan);
+    write_scan(&req.scan, &scan)?;
+    let text = serde_json::to_string_pretty(&truth)
+        .map_err(|e| Error::Usage(format!("{}: {e}", req.truth.display())))?;
+    plumb::write::atomic_write(&req.truth, |w| {
+        std::io::Write::write_all(w, text.as_bytes())?;
+        std::io::Write::write_all(w, b"\n")
+    })?;
+    Ok(truth)
+}
+
+fn check_request(req: &SimRequest) -> Result<()> {
+    let o = &req.options;
+    if !(o.step_deg > 0.0 && o.step_deg <= 10.0) {
+        return Err(Error::Usage(format!(
+            "--step must be in (0, 10] degrees, got {}",
+            o.step_deg
+        )));
+    }
+    if !(o.range_noise_m >= 0.0 && o.range_noise_m < 1.0) {
+        return Err(Error::Usage(format!(
+            "--noise must be in [0, 1) m, got {}",
+            o.range_noise_m
+        )));
+    }
+    if !(0.0..=0.5).contains(&o.outlier_fraction) {
+        return Err(Error::Usage(format!(
+            "--outliers must be in [0, 0.5], got {}",
+            o.outlier_fraction
+        )));
+    }
+    if req.coverage_cell_m.is_nan() || req.coverage_cell_m <= 0.0 {
+        return Err(Error::Usage("the coverage cell must be positive".into()));
+    }
+    scan_kind(&req.scan).map(|_| ())
+}
+
+/// `true` for LAZ, `false` for LAS; `None` for PLY.
+fn scan_kind(path: &Path) -> Result<Option<bool>> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default();
+    match ext.as_str() {
+        "las" => Ok(Some(false)),
+        "laz" => Ok(Some(true)),
+        "ply" => Ok(None),
+        _ => Err(Error::Usage(format!(
+            "--scan {}: the simulated scan is written as .las, .laz or .ply",
+            path.display()
+        ))),
+    }
+}
+
+fn write_scan(path: &Path, scan: &SimScan) -> Result<()> {
+    match scan_kind(path)? {
+        Some(compress) => plumb::write::write_las(path, &scan.positions, None, compress),
+        None => plumb::write::write_ply_points(path, &scan.positions, &Default::default()),
+    }
+}
+
+fn truth_of(
+    req: &SimRequest,
+    prepared: &PreparedDesign,
+    stations: Vec<Station>,
+    scan: &SimScan,
+) -> SimTruth {
+    let surfaces = surface_truth(
+        scan,
+        &prepared.surfaces,
+        prepared.design.elements.len(),
+        req.coverage_cell_m,
+    );
+    SimTruth {
+        schema: TRUTH_SCHEMA,
+        design: req.design.display().to_string(),
+        options: req.options,
+        stations,
+        rays: scan.rays,
+        points: scan.positions.len(),
+        outliers: scan
+            .source
+            .iter()
+            .filter(|&&s| s == super::SRC_OUTLIER)
+            .count(),
+        coverage_cell_m: req.coverage_cell_m,
+        surfaces,
+    }
+}

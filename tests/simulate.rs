@@ -1,0 +1,110 @@
+//! `plumb simulate` through the real binary: the thesis building built exactly, ray-cast from
+//! automatic stations, is checked compliant; bad requests are refused in one line.
+
+use assert_cmd::Command;
+use std::path::{Path, PathBuf};
+
+/// The thesis design and its zones as OBJ files in `dir`.
+fn thesis_design(dir: &Path) -> (PathBuf, PathBuf) {
+    let b = plumb_synth::thesis_design();
+    let (design, zones) = (dir.join("design.obj"), dir.join("zones.obj"));
+    plumb::write::write_obj(&design, &plumb_synth::grid::design_mesh(&b)).unwrap();
+    plumb::write::write_obj(&zones, &plumb_synth::grid::zones_mesh(&b)).unwrap();
+    (design, zones)
+}
+
+fn plumb() -> Command {
+    Command::cargo_bin("plumb").unwrap()
+}
+
+#[test]
+fn a_simulated_scan_of_the_exact_building_is_checked_compliant() {
+    let d = tempfile::tempdir().unwrap();
+    let (design, zones) = thesis_design(d.path());
+    let (scan, truth) = (d.path().join("scan.laz"), d.path().join("truth.json"));
+    let out = plumb()
+        .args(["simulate", "--no-progress", "--step", "0.6", "--seed", "3"])
+        .arg("--design")
+        .arg(&design)
+        .arg("--zones")
+        .arg(&zones)
+        .arg("--scan")
+        .arg(&scan)
+        .arg("--truth")
+        .arg(&truth)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let t: serde_json::Value = serde_json::from_slice(&std::fs::read(&truth).unwrap()).unwrap();
+    assert_eq!(t["schema"], "plumb.simulate/1");
+    // 8 ring stations and one in each of the two rooms.
+    assert_eq!(t["stations"].as_array().unwrap().len(), 10);
+    let surfaces = t["surfaces"].as_array().unwrap();
+    assert_eq!(surfaces.len(), 116);
+    let seen = surfaces
+        .iter()
+        .filter(|s| s["seen_share"].as_f64().unwrap() > 0.5)
+        .count();
+    assert!(seen > 80, "{seen} of 116 seen over half");
+
+    let report = d.path().join("out");
+    let code = plumb()
+        .args(["check", "--no-progress"])
+        .arg("--design")
+        .arg(&design)
+        .arg("--zones")
+        .arg(&zones)
+        .arg("--scan")
+        .arg(&scan)
+        .arg("--out")
+        .arg(&report)
+        .output()
+        .unwrap();
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(report.join("report.json")).unwrap()).unwrap();
+    assert_eq!(
+        r["summary"]["verdict"], "compliant",
+        "{}",
+        r["summary"]["reason"]
+    );
+    assert_eq!(code.status.code(), Some(0));
+    assert_eq!(r["summary"]["out_of_limits"], 0);
+}
+
+#[test]
+fn bad_simulate_requests_are_one_line_errors() {
+    let d = tempfile::tempdir().unwrap();
+    let (design, _) = thesis_design(d.path());
+    let stations = d.path().join("stations.txt");
+    std::fs::write(&stations, "# planned\nA 1 2\n").unwrap();
+    for (extra, scan, needle) in [
+        (vec![], "scan.xyz", ".las, .laz or .ply"),
+        (vec!["--step", "0"], "scan.las", "--step"),
+        (
+            vec!["--stations", stations.to_str().unwrap()],
+            "scan.las",
+            "line 2",
+        ),
+    ] {
+        let out = plumb()
+            .args(["simulate", "--no-progress"])
+            .args(&extra)
+            .arg("--design")
+            .arg(&design)
+            .arg("--scan")
+            .arg(d.path().join(scan))
+            .arg("--truth")
+            .arg(d.path().join("t.json"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(needle), "{needle}: {err}");
+        assert!(!d.path().join(scan).exists() && !d.path().join("t.json").exists());
+    }
+}
