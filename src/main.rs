@@ -151,6 +151,13 @@ struct SimulateArgs {
     /// Seed of the noise and outliers.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Turn the scanner's frame by this yaw about the design's origin, degrees (an
+    /// unregistered survey); the truth gives the transform back.
+    #[arg(long, default_value_t = 0.0)]
+    yaw: f64,
+    /// Then move it by this offset, `x,y,z` metres (e.g. a georeferenced survey's 10^5 m).
+    #[arg(long, value_delimiter = ',', default_values_t = [0.0, 0.0, 0.0])]
+    offset: Vec<f64>,
     /// Hide the progress bars.
     #[arg(long)]
     no_progress: bool,
@@ -289,8 +296,17 @@ fn simulate(a: SimulateArgs) -> anyhow::Result<u8> {
         outliers,
         no_ground,
         seed,
+        yaw,
+        offset,
         no_progress,
     } = a;
+    let [x, y, z] = offset[..] else {
+        anyhow::bail!("--offset takes one x,y,z");
+    };
+    let pose = plumb::geom::Isometry3::new(
+        plumb::geom::Vector3::new(x, y, z),
+        plumb::geom::Vector3::z() * yaw.to_radians(),
+    );
     let req = plumb_synth::simulate::SimRequest {
         design,
         zones,
@@ -307,6 +323,7 @@ fn simulate(a: SimulateArgs) -> anyhow::Result<u8> {
         },
         placement: Default::default(),
         coverage_cell_m: 0.05,
+        pose,
     };
     let bars = Bars::new(no_progress);
     let t = plumb_synth::simulate::simulate_design(&req, bars.as_progress())?;

@@ -7,6 +7,7 @@ use super::{
 };
 use plumb::check::{prepare_design, PreparedDesign};
 use plumb::error::{Error, Result};
+use plumb::geom::{iso_to_rows, Isometry3};
 use plumb::progress::Progress;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -33,6 +34,9 @@ pub struct SimRequest {
     pub placement: StationOptions,
     /// Cell of the seen-share grid on each surface, metres.
     pub coverage_cell_m: f64,
+    /// Where the scanner's frame stands relative to the design (design → scan): the scan is
+    /// written in its own frame, as an unregistered survey is; identity writes it in the design's.
+    pub pose: Isometry3<f64>,
 }
 
 /// The truth file.
@@ -54,6 +58,8 @@ pub struct SimTruth {
     pub outliers: usize,
     /// Cell of the seen-share grid, metres.
     pub coverage_cell_m: f64,
+    /// Row-major 4x4 mapping scan coordinates to design coordinates: what registration must find.
+    pub scan_to_design: [[f64; 4]; 4],
     /// Per design surface, in `plumb surfaces` order.
     pub surfaces: Vec<SurfaceSeen>,
 }
@@ -84,6 +90,12 @@ pub fn simulate_design(req: &SimRequest, progress: &dyn Progress) -> Result<SimT
         ));
     }
     let truth = truth_of(req, &prepared, stations, &scan);
+    let mut scan = scan;
+    if req.pose != Isometry3::identity() {
+        for p in &mut scan.positions {
+            *p = req.pose * *p;
+        }
+    }
     write_scan(&req.scan, &scan)?;
     let text = serde_json::to_string_pretty(&truth)
         .map_err(|e| Error::Usage(format!("{}: {e}", req.truth.display())))?;
@@ -170,6 +182,7 @@ fn truth_of(
             .filter(|&&s| s == super::SRC_OUTLIER)
             .count(),
         coverage_cell_m: req.coverage_cell_m,
+        scan_to_design: iso_to_rows(&req.pose.inverse()),
         surfaces,
     }
 }
