@@ -5,11 +5,12 @@
 mod commands;
 
 use clap::{Parser, Subcommand};
-use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
 use plumb::check::{self, CheckOptions};
 use plumb::judge::{CheckVerdict, Rules};
 use plumb::progress::{Progress, Silent};
 use std::collections::HashMap;
+use std::fmt::Write as FmtWrite;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -473,15 +474,51 @@ impl Bars {
     }
 }
 
+/// What a stage's bar counts.
+fn stage_unit(stage: &str) -> &'static str {
+    match stage {
+        "read" | "clean" | "segment" => "pts",
+        "locate" => "elements",
+        "match" | "measure" => "surfaces",
+        "scan" => "stations",
+        _ => "",
+    }
+}
+
+/// A count in human units: `1.2 M`, `611 k`, `950`.
+fn compact(x: f64) -> String {
+    match x {
+        x if !x.is_finite() => "-".into(),
+        x if x >= 1e9 => format!("{:.1} G", x / 1e9),
+        x if x >= 1e6 => format!("{:.1} M", x / 1e6),
+        x if x >= 1e4 => format!("{:.0} k", x / 1e3),
+        x if x >= 1e3 => format!("{:.1} k", x / 1e3),
+        x => format!("{x:.0}"),
+    }
+}
+
 impl Progress for Bars {
     fn start(&self, stage: &str, total: Option<u64>) {
         let Some(multi) = &self.multi else { return };
+        let unit = stage_unit(stage);
         let bar = match total {
             Some(t) => ProgressBar::new(t).with_style(
                 ProgressStyle::with_template(
-                    "{prefix:>9} [{bar:30}] {human_pos}/{human_len} {per_sec} eta {eta}",
+                    "{prefix:>9} [{bar:30}] {count}/{total} {unit} {rate} eta {eta}",
                 )
                 .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .with_key("count", |s: &ProgressState, w: &mut dyn FmtWrite| {
+                    let _ = w.write_str(&compact(s.pos() as f64));
+                })
+                .with_key("total", |s: &ProgressState, w: &mut dyn FmtWrite| {
+                    let _ = w.write_str(&s.len().map_or("?".into(), |l| compact(l as f64)));
+                })
+                .with_key("unit", move |_: &ProgressState, w: &mut dyn FmtWrite| {
+                    let _ = w.write_str(unit);
+                })
+                .with_key("rate", |s: &ProgressState, w: &mut dyn FmtWrite| {
+                    let _ = write!(w, "{}/s", compact(s.per_sec()));
+                })
                 .progress_chars("=> "),
             ),
             None => {
@@ -516,5 +553,21 @@ impl Progress for Bars {
         if let Some(m) = &self.multi {
             let _ = m.println(msg);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rates_and_counts_read_in_human_units() {
+        assert_eq!(compact(611_976.896_5), "612 k");
+        assert_eq!(compact(1_234_567.0), "1.2 M");
+        assert_eq!(compact(2_500.0), "2.5 k");
+        assert_eq!(compact(950.4), "950");
+        assert_eq!(compact(3.2e9), "3.2 G");
+        assert_eq!(compact(f64::NAN), "-");
+        assert_eq!(stage_unit("read"), "pts");
     }
 }
