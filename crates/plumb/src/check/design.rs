@@ -25,21 +25,8 @@ pub fn prepare_design(path: &Path, zones_path: Option<&Path>) -> Result<Prepared
         return prepare_ifc_design(path, zones_path);
     }
     let design = read_design(path)?;
-    crate::design::plausible::check_plausible(&design, path, &Default::default())?;
-    let mut surfaces = crate::design::surfaces::visible_surfaces(&design, &Default::default());
-    if surfaces.is_empty() {
-        return Err(Error::unusable(
-            path,
-            "the design has no visible planar surfaces",
-        ));
-    }
-    let zone_list = match zones_path {
-        Some(z) => {
-            let m = read::read_mesh(z)?;
-            Some(zones::zones_from_mesh(&m.mesh, z)?.zones)
-        }
-        None => None,
-    };
+    let mut surfaces = checked_surfaces(&design, path)?;
+    let zone_list = zones_path.map(read_zones).transpose()?;
     let _derived = zones::assign_zones(&design, &mut surfaces, zone_list.as_deref());
     Ok(PreparedDesign {
         design,
@@ -47,6 +34,26 @@ pub fn prepare_design(path: &Path, zones_path: Option<&Path>) -> Result<Prepared
         skipped: Vec::new(),
         zones: zone_list.unwrap_or_default(),
     })
+}
+
+/// The design's visible surfaces, after refusing a design that cannot be a building in metres
+/// or that shows no planar surface at all.
+fn checked_surfaces(design: &Design, path: &Path) -> Result<Vec<Surface>> {
+    crate::design::plausible::check_plausible(design, path, &Default::default())?;
+    let surfaces = crate::design::surfaces::visible_surfaces(design, &Default::default());
+    if surfaces.is_empty() {
+        return Err(Error::unusable(
+            path,
+            "the design has no visible planar surfaces",
+        ));
+    }
+    Ok(surfaces)
+}
+
+/// The zones of a zone model (`z_ext*` / `z_in*` groups).
+fn read_zones(z: &Path) -> Result<Vec<Zone>> {
+    let m = read::read_mesh(z)?;
+    Ok(zones::zones_from_mesh(&m.mesh, z)?.zones)
 }
 
 pub(super) fn is_ifc(path: &Path) -> bool {
@@ -58,19 +65,10 @@ pub(super) fn is_ifc(path: &Path) -> bool {
 /// An IFC design: its spaces are the zones unless a zone model is given.
 fn prepare_ifc_design(path: &Path, zones_path: Option<&Path>) -> Result<PreparedDesign> {
     let model = crate::ifc::read_ifc(path)?;
-    crate::design::plausible::check_plausible(&model.design, path, &Default::default())?;
-    let mut surfaces =
-        crate::design::surfaces::visible_surfaces(&model.design, &Default::default());
-    if surfaces.is_empty() {
-        return Err(Error::unusable(
-            path,
-            "the design has no visible planar surfaces",
-        ));
-    }
+    let mut surfaces = checked_surfaces(&model.design, path)?;
     let zone_list = match zones_path {
         Some(z) => {
-            let m = read::read_mesh(z)?;
-            let zl = zones::zones_from_mesh(&m.mesh, z)?.zones;
+            let zl = read_zones(z)?;
             zones::assign_zones(&model.design, &mut surfaces, Some(&zl));
             zl
         }
