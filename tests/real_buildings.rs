@@ -10,7 +10,8 @@
 mod common;
 
 use assert_cmd::Command;
-use nalgebra::{Matrix4, Point3};
+use common::{json, pose_error, rows};
+use nalgebra::Point3;
 use serde_json::Value;
 
 const HOUSES: [(&str, f64); 4] = [
@@ -19,23 +20,6 @@ const HOUSES: [(&str, f64); 4] = [
     ("ifc/Duplex_A_20110907.ifc", 203.0),
     ("ifc/revit-columns-beams.ifc", 299.0),
 ];
-
-fn rows(v: &Value) -> Matrix4<f64> {
-    Matrix4::from_fn(|r, c| v[r][c].as_f64().unwrap())
-}
-
-fn json(p: &std::path::Path) -> Value {
-    serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
-}
-
-/// Rotation angle (degrees) and displacement (m) at `c` between two scan → design transforms.
-fn pose_error(got: &Matrix4<f64>, want: &Matrix4<f64>, c: &Point3<f64>) -> (f64, f64) {
-    let scan = want.try_inverse().unwrap().transform_point(c);
-    let moved = (got.transform_point(&scan) - c).norm();
-    let r = got.fixed_view::<3, 3>(0, 0).transpose() * want.fixed_view::<3, 3>(0, 0);
-    let cos = ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
-    (cos.acos().to_degrees(), moved)
-}
 
 #[test]
 #[ignore = "minutes in release: the real-building acceptance of issue 17"]
@@ -124,9 +108,9 @@ fn real_houses_simulated_built_exactly_are_compliant() {
             .count();
         println!(
             "{name}: {} pts, {} surfaces ({seen} seen > half), matched {}, ok {}, out {}, undecidable {}, \
-             not found {}, insufficient {}; registration {deg:.3}° {:.1} mm; {} (exit {:?}) in {secs:.1} s",
+             not found {}, insufficient {}, not measurable {}; registration {deg:.3}° {:.1} mm; {} (exit {:?}) in {secs:.1} s",
             t["points"], s["surfaces"], s["matched"], ok, s["out_of_limits"], s["undecidable"],
-            s["not_found"], s["insufficient_coverage"], m * 1e3, s["verdict"], check.status.code()
+            s["not_found"], s["insufficient_coverage"], s["not_measurable"], m * 1e3, s["verdict"], check.status.code()
         );
         if s["verdict"] != "compliant" || check.status.code() != Some(0) {
             failures.push(format!("{name}: {} ({})", s["verdict"], s["reason"]));

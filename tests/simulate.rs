@@ -1,6 +1,8 @@
 //! `plumb simulate` through the real binary: the thesis building built exactly, ray-cast from
 //! automatic stations, is checked compliant; bad requests are refused in one line.
 
+mod common;
+
 use assert_cmd::Command;
 use std::path::{Path, PathBuf};
 
@@ -73,6 +75,77 @@ fn a_simulated_scan_of_the_exact_building_is_checked_compliant() {
     );
     assert_eq!(code.status.code(), Some(0));
     assert_eq!(r["summary"]["out_of_limits"], 0);
+}
+
+/// IfcOpenHouse stands on a 2 m footing under the ground: its 63 m² underside once took the
+/// scan's ground plane and the pose landed 89° and 10 m off. What no station can see pulls no
+/// pose, and the underside is reported `not_measurable`, not `not_found`.
+#[test]
+fn a_buried_footing_does_not_pull_the_pose() {
+    let d = tempfile::tempdir().unwrap();
+    let ifc = common::shared_data("ifc/IfcOpenHouse.ifc");
+    let (scan, truth, out) = (
+        d.path().join("scan.laz"),
+        d.path().join("truth.json"),
+        d.path().join("out"),
+    );
+    let sim = plumb()
+        .args(["simulate", "--no-progress", "--step", "0.6", "--seed", "5"])
+        .args(["--yaw", "121", "--offset", "452000.5,5410000.25,80"])
+        .arg("--design")
+        .arg(&ifc)
+        .arg("--scan")
+        .arg(&scan)
+        .arg("--truth")
+        .arg(&truth)
+        .output()
+        .unwrap();
+    assert!(
+        sim.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+    let check = plumb()
+        .args(["check", "--no-progress"])
+        .arg("--design")
+        .arg(&ifc)
+        .arg("--scan")
+        .arg(&scan)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_ne!(
+        check.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
+    let r = common::json(&out.join("report.json"));
+    let t = common::json(&truth);
+    let surfaces = r["surfaces"].as_array().unwrap();
+    let footing = surfaces
+        .iter()
+        .find(|s| s["element"] == "Footing" && s["normal"][2].as_f64().unwrap() < -0.9)
+        .expect("the footing's underside");
+    assert_eq!(footing["status"], "not_measurable");
+    assert_eq!(footing["not_measurable"], "underside");
+    let c = nalgebra::Point3::from(
+        (surfaces.iter())
+            .map(|s| nalgebra::Vector3::from_fn(|k, _| s["centroid"][k].as_f64().unwrap()))
+            .sum::<nalgebra::Vector3<f64>>()
+            / surfaces.len() as f64,
+    );
+    let (deg, m) = common::pose_error(
+        &common::rows(&r["registration"]["transform"]),
+        &common::rows(&t["scan_to_design"]),
+        &c,
+    );
+    assert!(
+        deg <= 0.05 && m <= 0.005,
+        "registration off by {deg:.3}° and {:.1} mm",
+        m * 1e3
+    );
 }
 
 #[test]

@@ -65,3 +65,29 @@ pub fn design_as_scan_mesh(
     scan.groups = vec!["scan".into()];
     scan
 }
+
+/// A 4x4 matrix from JSON rows.
+#[allow(dead_code)]
+pub fn rows(v: &serde_json::Value) -> nalgebra::Matrix4<f64> {
+    nalgebra::Matrix4::from_fn(|r, c| v[r][c].as_f64().unwrap())
+}
+
+/// A JSON file, parsed.
+#[allow(dead_code)]
+pub fn json(p: &std::path::Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
+}
+
+/// Rotation angle (degrees) and displacement (m) at `c` between two scan → design transforms.
+#[allow(dead_code)]
+pub fn pose_error(
+    got: &nalgebra::Matrix4<f64>,
+    want: &nalgebra::Matrix4<f64>,
+    c: &nalgebra::Point3<f64>,
+) -> (f64, f64) {
+    let scan = want.try_inverse().unwrap().transform_point(c);
+    let moved = (got.transform_point(&scan) - c).norm();
+    let r = got.fixed_view::<3, 3>(0, 0).transpose() * want.fixed_view::<3, 3>(0, 0);
+    let cos = ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
+    (cos.acos().to_degrees(), moved)
+}

@@ -14,7 +14,7 @@ pub use out::{check_inputs, prepare_out, write_outputs};
 pub use scan::{voxelise_scan, VoxelisedScan, READ_CHUNK};
 
 use crate::cloud::PointCloud;
-use crate::design::{Design, Surface};
+use crate::design::{measurable, Design, Surface};
 use crate::error::{Error, Result};
 use crate::geom::{iso_to_rows, Isometry3, Vector3};
 use crate::judge::{self, Rules, Scope, SurfaceEvidence};
@@ -116,8 +116,18 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
             format!("only {} usable points after cleaning", cloud.len()),
         ));
     }
+    let unmeasurable = measurable::classify(
+        &design.surfaces,
+        &measurable::MeasurableOptions::at_voxel(opts.voxel),
+    );
     let regs = clock.run("register", None, || {
-        let target = crate::register::sample_surfaces(&design.surfaces, 0.02);
+        // Only what a station can see may pull the pose: a buried footing's faces would
+        // otherwise take the ground plane.
+        let seen: Vec<Surface> = (design.surfaces.iter().zip(&unmeasurable))
+            .filter(|(_, u)| measurable::visible(**u))
+            .map(|(s, _)| s.clone())
+            .collect();
+        let target = crate::register::sample_surfaces(&seen, 0.02);
         let ropts = crate::register::RegisterOptions {
             scan_path: opts.scan.clone(),
             facing_cell: (2.0 * opts.voxel).max(0.03),
@@ -128,7 +138,15 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
     })?;
     let match_opts = MatchOptions::default();
     let place = |reg: &Registration, clock: &mut StageClock<'_>| {
-        place(&cloud, reg, &design, opts, &match_opts, clock)
+        place(
+            &cloud,
+            reg,
+            &design,
+            &unmeasurable,
+            opts,
+            &match_opts,
+            clock,
+        )
     };
     let Some((reg, placed)) =
         crate::register::best_pose(regs, |reg| place(reg, &mut clock), Placed::found)
@@ -140,6 +158,7 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         .collect();
     let mopts = MeasureOptions {
         spacing: opts.voxel,
+        voxel: opts.voxel,
         search_margin: match_opts.footprint_margin,
         ..Default::default()
     };
@@ -151,7 +170,14 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         let flat = judge::flatness::flatness_all(located, registered, &assigned, opts.voxel);
         (flat, judge::sides::side_kinds(surfaces))
     });
-    let judged = judge_surfaces(&design, &placed, &measurements, kinds, flat, opts, &mopts);
+    let judged = judge_surfaces(
+        &design,
+        &placed,
+        &measurements,
+        (kinds, flat, &unmeasurable),
+        opts,
+        &mopts,
+    );
     let deviations = clock.time("deviations", || {
         measure::deviation::point_distances(&registered.positions, surfaces, &assigned)
     });
@@ -205,13 +231,19 @@ fn read_inputs(
     Ok((design, scan))
 }
 
+/// Per design surface: side kinds, flatness and why it cannot be measured.
+type PerSurface<'a> = (
+    Vec<[judge::SideKind; 2]>,
+    Vec<Option<judge::flatness::FlatnessReport>>,
+    &'a [Option<measurable::Unmeasurable>],
+);
+
 /// Judges every surface on what the stages found, and marks those `--scope` leaves out.
 fn judge_surfaces(
     design: &PreparedDesign,
     placed: &Placed,
     measurements: &[Option<Measurement>],
-    kinds: Vec<[judge::SideKind; 2]>,
-    flat: Vec<Option<judge::flatness::FlatnessReport>>,
+    (kinds, flat, unmeasurable): PerSurface<'_>,
     opts: &CheckOptions,
     mopts: &MeasureOptions,
 ) -> Vec<SurfaceReport> {
@@ -223,6 +255,7 @@ fn judge_surfaces(
                 measured: measurements.get(i).and_then(Option::as_ref),
                 kinds,
                 shift: (placed.shifts.get(s.element)).map_or_else(Vector3::zeros, |sh| sh.shift),
+                unmeasurable: unmeasurable.get(i).copied().flatten(),
             };
             let j = judge::judge_surface(
                 &design.design,
@@ -366,6 +399,7 @@ fn place(
     cloud: &PointCloud,
     reg: &Registration,
     design: &PreparedDesign,
+    unmeasurable: &[Option<measurable::Unmeasurable>],
     opts: &CheckOptions,
     match_opts: &MatchOptions,
     clock: &mut StageClock<'_>,
@@ -391,8 +425,20 @@ fn place(
         let located = crate::locate::displaced(&design.surfaces, &shifts);
         (shifts, located)
     });
-    let matching = clock.run("match", Some(design.surfaces.len() as u64), || {
-        crate::matching::match_surfaces(&located, &registered, &regions, match_opts)
+    // What no station can see takes no region. A narrow surface stays: it claims its own
+    // points, which would otherwise stretch the neighbour they were merged into.
+    let kept: Vec<usize> = (0..located.len())
+        .filter(|&i| measurable::visible(unmeasurable.get(i).copied().flatten()))
+        .collect();
+    let matching = clock.run("match", Some(kept.len() as u64), || {
+        let sub: Vec<Surface> = kept.iter().map(|&i| located[i].clone()).collect();
+        let mut m = crate::matching::match_surfaces(&sub, &registered, &regions, match_opts);
+        let mut per_surface = vec![None; located.len()];
+        for (&i, sm) in kept.iter().zip(std::mem::take(&mut m.per_surface)) {
+            per_surface[i] = sm;
+        }
+        m.per_surface = per_surface;
+        m
     });
     Placed {
         registered,

@@ -1,5 +1,6 @@
 //! The design side: elements (one per OBJ group or IFC product), their visible surfaces, zones.
 
+pub mod measurable;
 pub mod plausible;
 pub mod surfaces;
 pub mod zones;

@@ -1,9 +1,10 @@
 //! The verdict on one design surface: its side limits, its sides and flatness judged against
 //! them, and the status the contract reports (`ok`, `out_of_limits`, `undecidable`,
-//! `not_found`, `insufficient_coverage`).
+//! `not_found`, `insufficient_coverage`, and the extension `not_measurable`).
 
 use super::flatness::FlatnessReport;
 use super::{combine, judge_limits, Rules, SideJudgement, SideKind, Verdict};
+use crate::design::measurable::Unmeasurable;
 use crate::design::{Design, Surface};
 use crate::geom::Vector3;
 use crate::matching::SurfaceMatch;
@@ -24,6 +25,9 @@ pub enum Status {
     NotFound,
     /// Matched, but too little was observed to measure it.
     InsufficientCoverage,
+    /// No scan can measure it (a foundation, the underside the building stands on, a sliver
+    /// narrower than the scan resolves): reported with its reason, never judged.
+    NotMeasurable,
 }
 
 /// What the earlier stages found for one surface: the evidence it is judged on.
@@ -37,6 +41,8 @@ pub struct SurfaceEvidence<'a> {
     pub kinds: [SideKind; 2],
     /// Where its element was located, relative to the design, metres.
     pub shift: Vector3<f64>,
+    /// Why no scan can measure it, decided from the design and the resolution.
+    pub unmeasurable: Option<Unmeasurable>,
 }
 
 /// The judgement of one surface.
@@ -75,6 +81,9 @@ pub fn judge_surface(
         foul: None,
         status,
     };
+    if ev.unmeasurable.is_some() {
+        return unjudged(Status::NotMeasurable, None);
+    }
     let (Some(_), Some(meas)) = (ev.matched, ev.measured) else {
         let status = match ev.matched {
             Some(_) => Status::InsufficientCoverage,
@@ -191,6 +200,7 @@ mod tests {
             measured: meas.as_ref(),
             kinds: [SideKind::Plan, SideKind::Elevation],
             shift: Vector3::zeros(),
+            unmeasurable: None,
         };
         judge_surface(&design, &s, &ev, None, &Rules::greek_nok(), 0.2)
     }

@@ -20,6 +20,7 @@ pub(super) fn observed_edge(
     let other = 1 - axis;
     let sign = if is_max { 1.0 } else { -1.0 };
     let h = opts.spacing;
+    let sparse = h > SPARSE_RATIO * opts.voxel;
     let mut extremes: Vec<f64> = Vec::with_capacity(bands.len());
     let mut xs: Vec<f64> = Vec::new();
     for &(lo, hi) in bands {
@@ -42,10 +43,7 @@ pub(super) fn observed_edge(
         } else {
             &xs[1..]
         };
-        // Each of the last row's k voxel centroids lies up to half a cell inside the edge
-        // (the centre of the covered part); the farthest of them h / 2(k+1) on average.
-        let k = row.iter().take_while(|&&x| row[0] - x <= h).count();
-        extremes.push(row[0] + h / (2.0 * (k as f64 + 1.0)));
+        extremes.push(row[0] + last_row_gap(row, h, sparse));
     }
     let needed = (bands.len() as f64 * 0.25).ceil().max(1.0) as usize;
     // The farthest extreme that another lies within a cell of (when a quarter of the bands is
@@ -72,9 +70,28 @@ pub(super) fn observed_edge(
     let mean = agree.iter().sum::<f64>() / agree.len() as f64;
     let sd = (agree.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / agree.len() as f64).sqrt();
     let pos = sign * mean;
-    // The shortfall's spread (centroids up to half a cell inside) is carried, not corrected.
-    let sigma = ((h / 8.0).powi(2) + sd * sd / agree.len() as f64).sqrt();
+    // The shortfall's spread is carried, not corrected: centroids up to half a cell inside;
+    // raw samples anywhere within a spacing, and in step along the edge (one scan line ends
+    // there for every band), so that averaging the bands does not shrink it.
+    let gap_sd = if sparse { h / 12f64.sqrt() } else { h / 8.0 };
+    let sigma = (gap_sd.powi(2) + sd * sd / agree.len() as f64).sqrt();
     Some((pos, sigma))
+}
+
+/// A surface's points are raw scan samples, not voxel centroids, when their spacing exceeds
+/// the voxel by this ratio (a voxelised dense scan spaces its centroids about one voxel apart).
+const SPARSE_RATIO: f64 = 1.25;
+
+/// Expected distance from the last row of points to the edge. Each of the last row's k voxel
+/// centroids lies up to half a cell inside the edge (the centre of the covered part), the
+/// farthest of them h / 2(k+1) on average. A raw sample lies anywhere within a spacing of the
+/// edge, half a spacing on average, however many share its scan line.
+fn last_row_gap(row: &[f64], h: f64, sparse: bool) -> f64 {
+    if sparse {
+        return h / 2.0;
+    }
+    let k = row.iter().take_while(|&&x| row[0] - x <= h).count();
+    h / (2.0 * (k as f64 + 1.0))
 }
 
 /// True when the points stop at `at` (outward along `axis`) and resume only farther out: in a

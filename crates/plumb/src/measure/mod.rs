@@ -34,8 +34,13 @@ use ends::{Affine1, EndContext, Ends};
 /// Tuning of the measurement; the defaults suit 1–2 cm voxel clouds with a few mm of noise.
 #[derive(Debug, Clone, Copy)]
 pub struct MeasureOptions {
-    /// Point spacing of the cloud (the voxel size), metres.
+    /// Point spacing of the cloud, metres: the voxel size as given; each surface raises it to
+    /// its own points' spacing where the scan is sparser than the voxel grid (far from the
+    /// stations, at grazing angles), since every end model scales with the real sampling.
     pub spacing: f64,
+    /// The working resolution (the voxel size), metres: where a surface's spacing exceeds it,
+    /// its points are raw scan samples, not voxel centroids.
+    pub voxel: f64,
     /// Below this observed fraction of its area a surface is `insufficient_coverage`.
     pub min_coverage: f64,
     /// Fewest points a surface needs for a plane fit.
@@ -52,6 +57,7 @@ impl Default for MeasureOptions {
     fn default() -> Self {
         MeasureOptions {
             spacing: 0.02,
+            voxel: 0.02,
             min_coverage: 0.2,
             min_points: 20,
             agree_tol: 0.03,
@@ -211,6 +217,11 @@ fn measure_one(
         .filter(|p| fit.plane.signed_distance(p).abs() <= (4.0 * fit.rms).max(0.01))
         .map(|p| frame.to_2d(p))
         .collect();
+    let local = MeasureOptions {
+        spacing: opts.spacing.max(point_spacing(&pts2)),
+        ..*opts
+    };
+    let opts = &local;
     let pts2 = near_patches(s, pts2, opts.spacing);
     let offset = centroid_offset(s, &fit);
     let ctx = EndContext {
@@ -249,6 +260,25 @@ fn measure_one(
         uncertainty: unc,
         ends,
     })
+}
+
+/// Points asked for [`point_spacing`], evenly strided: enough for a stable median.
+const SPACING_SAMPLE: usize = 2000;
+
+/// Median distance from a surface's points to their nearest neighbour, metres (0 for fewer
+/// than two points).
+fn point_spacing(pts: &[Point2<f64>]) -> f64 {
+    if pts.len() < 2 {
+        return 0.0;
+    }
+    let p3: Vec<Point3<f64>> = pts.iter().map(|p| Point3::new(p.x, p.y, 0.0)).collect();
+    let tree = crate::spatial::Knn::new(&p3);
+    let step = (p3.len() / SPACING_SAMPLE).max(1);
+    let mut d: Vec<f64> = (p3.iter().step_by(step))
+        .filter_map(|p| tree.nearest_k(p, 2).get(1).map(|x| x.1))
+        .collect();
+    d.sort_unstable_by(f64::total_cmp);
+    d.get(d.len() / 2).copied().unwrap_or(0.0)
 }
 
 /// Signed offset of the built plane from the design plane, at the design centroid.

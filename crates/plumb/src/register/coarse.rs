@@ -178,9 +178,13 @@ pub fn axis_offsets(
     // corr[k] ↔ shift d = (t0 + j·bin) − (s0 + i·bin) with k = j − i + (ns − 1).
     let (ns, nt) = (hs.1.len(), ht.1.len());
     let mut corr = vec![0.0; ns + nt - 1];
+    // Each plane is one piece of evidence, whatever its area: with raw counts the ground
+    // around a building (most of a terrestrial scan's level points) outvotes every floor and
+    // ceiling and lands on the design's largest level face, a storey off. The square root
+    // keeps a big plane ahead of a small one without letting it decide alone.
     for (i, a) in hs.1.iter().enumerate().filter(|x| *x.1 > 0.0) {
         for (j, b) in ht.1.iter().enumerate().filter(|x| *x.1 > 0.0) {
-            corr[j + ns - 1 - i] += a * b;
+            corr[j + ns - 1 - i] += (a * b).sqrt();
         }
     }
     let corr = smooth_linear(&corr, 2.0);

@@ -21,6 +21,7 @@ pub fn status_rgb(s: &SurfaceReport) -> [u8; 3] {
         (Status::Undecidable, _) => [123, 97, 201],
         (Status::NotFound, _) => [154, 154, 154],
         (Status::InsufficientCoverage, _) => [205, 205, 205],
+        (Status::NotMeasurable, _) => [235, 235, 235],
     }
 }
 

@@ -151,6 +151,10 @@ pub struct SurfaceReport {
     /// Extension: DIN 18202 straightedge flatness on the assigned points.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub flatness: Option<crate::judge::flatness::FlatnessReport>,
+    /// Extension: why no scan can measure the surface (`foundation`, `underside`,
+    /// `too_narrow`), when its status is `not_measurable`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub not_measurable: Option<crate::design::measurable::Unmeasurable>,
     /// Extension: false when `--scope` leaves the surface out of the verdict and the summary
     /// (it is still measured and listed); absent when it is in scope.
     #[serde(skip_serializing_if = "is_true")]
@@ -186,6 +190,9 @@ pub struct Summary {
     pub not_found: usize,
     /// Surfaces matched but too little observed.
     pub insufficient_coverage: usize,
+    /// Extension: surfaces no scan can measure (see the surfaces' `not_measurable`); they
+    /// count in no evidence share.
+    pub not_measurable: usize,
     /// Scan regions that matched no design surface (clutter).
     pub unmatched_regions: usize,
     /// Extension: the figures the verdict was decided on.
@@ -237,7 +244,8 @@ impl Summary {
                 .filter(|s| keep(s))
                 .fold(0.0, |a, s| a + s.design.area_m2)
         };
-        let area_m2 = area(&|_| true);
+        // What no scan can measure is no evidence either way.
+        let area_m2 = area(&|s| s.status != Status::NotMeasurable);
         let found_m2 = area(&|s| s.scan_region.is_some());
         let proven_ok_m2 = area(&|s| s.status == Status::Ok);
         let out_of_limits = count(Status::OutOfLimits);
@@ -261,6 +269,7 @@ impl Summary {
             undecidable: count(Status::Undecidable),
             not_found: count(Status::NotFound),
             insufficient_coverage: count(Status::InsufficientCoverage),
+            not_measurable: count(Status::NotMeasurable),
             unmatched_regions,
             evidence: EvidenceInfo {
                 scan_on_design: r6(scan_on_design),
@@ -402,6 +411,7 @@ pub fn design_surface_report(design: &Design, s: &Surface) -> SurfaceReport {
         side_kinds: None,
         limits_m: None,
         flatness: None,
+        not_measurable: None,
         in_scope: true,
     }
 }
@@ -420,6 +430,7 @@ pub fn surface_report(
     r.status = j.status;
     r.foul = j.foul;
     r.flatness = j.flatness;
+    r.not_measurable = ev.unmeasurable;
     let Some(m) = ev.matched else {
         return r;
     };

@@ -14,7 +14,7 @@ pub mod truth;
 
 pub use raycast::Scene;
 pub use run::{simulate_design, SimRequest, SimTruth};
-pub use stations::{auto_stations, read_stations, Station, StationOptions};
+pub use stations::{auto_stations, floor_stations, read_stations, Station, StationOptions};
 pub use truth::{surface_truth, SurfaceSeen};
 
 use plumb::design::Design;

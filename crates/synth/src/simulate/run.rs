@@ -2,8 +2,8 @@
 //! and its truth (both atomically).
 
 use super::{
-    auto_stations, read_stations, scene_of, simulate, stations::ground_level, surface_truth,
-    SimOptions, SimScan, Station, StationOptions, SurfaceSeen,
+    auto_stations, floor_stations, read_stations, scene_of, simulate, stations::ground_level,
+    surface_truth, SimOptions, SimScan, Station, StationOptions, SurfaceSeen,
 };
 use plumb::check::{prepare_design, PreparedDesign};
 use plumb::error::{Error, Result};
@@ -68,19 +68,27 @@ pub struct SimTruth {
 pub fn simulate_design(req: &SimRequest, progress: &dyn Progress) -> Result<SimTruth> {
     check_request(req)?;
     let prepared = prepare_design(&req.design, req.zones.as_deref())?;
-    let stations = match &req.stations {
-        Some(p) => read_stations(p)?,
-        None => auto_stations(&prepared.design, &prepared.zones, &req.placement),
-    };
-    if stations.is_empty() {
-        return Err(Error::unusable(&req.design, "no station could be placed"));
-    }
-    progress.start("scan", Some(stations.len() as u64));
     let scene = scene_of(
         &prepared.design,
         ground_level(&prepared.design),
         &req.options,
     );
+    let stations = match &req.stations {
+        Some(p) => read_stations(p)?,
+        None => {
+            let mut st = auto_stations(&prepared.design, &prepared.zones, &req.placement);
+            // A design without rooms (no IfcSpace, no zone model) is still scanned inside, as
+            // a surveyor would: from every covered floor.
+            if !st.iter().any(|s| !s.name.starts_with("ring-")) {
+                st.extend(floor_stations(&prepared.surfaces, &scene, &req.placement));
+            }
+            st
+        }
+    };
+    if stations.is_empty() {
+        return Err(Error::unusable(&req.design, "no station could be placed"));
+    }
+    progress.start("scan", Some(stations.len() as u64));
     let scan = simulate(&scene, &stations, &req.options);
     progress.finish("scan");
     if scan.positions.is_empty() {

@@ -116,6 +116,49 @@ pub fn auto_stations(design: &Design, spaces: &[Zone], opts: &StationOptions) ->
     out
 }
 
+/// A floor smaller than this holds no tripod and its operator: a stair tread, a sill, m².
+pub const MIN_ROOM_FLOOR_M2: f64 = 4.0;
+
+/// Farthest a ceiling may be above a floor for the floor to count as covered (a room, not a
+/// terrace), metres.
+const MAX_CEILING_M: f64 = 20.0;
+
+/// One station on each covered floor: every up-facing level design surface of at least
+/// [`MIN_ROOM_FLOOR_M2`] whose plan centre lies on it and has the design above it within
+/// [`MAX_CEILING_M`] (a roof or the storey above). For designs whose rooms are not modelled.
+pub fn floor_stations(
+    surfaces: &[plumb::design::Surface],
+    scene: &super::raycast::Scene,
+    opts: &StationOptions,
+) -> Vec<Station> {
+    let mut out: Vec<Station> = Vec::new();
+    for s in surfaces {
+        if !plumb::geom::faces_up(&s.frame.normal) || s.area < MIN_ROOM_FLOOR_M2 {
+            continue;
+        }
+        let q = s.frame.to_2d(&s.centroid);
+        if !plumb::geom::point_in_surface(&s.rings, &q) {
+            continue;
+        }
+        let p = s.centroid + Vector3::z() * opts.height_m;
+        let covered = scene
+            .cast(
+                &(s.centroid + Vector3::z() * 0.05),
+                &Vector3::z(),
+                MAX_CEILING_M,
+            )
+            .is_some_and(|h| h.dist > opts.height_m + 0.3);
+        let taken = out.iter().any(|o| (o.position - p).norm() < 1.0);
+        if covered && !taken {
+            out.push(Station {
+                name: format!("floor-{}", s.id),
+                position: p,
+            });
+        }
+    }
+    out
+}
+
 /// Ray parity: a point is inside a closed mesh when a ray from it crosses the mesh an odd
 /// number of times (the ray direction is skewed so that it misses edges and vertices).
 fn inside_mesh(mesh: &plumb::mesh::Mesh, p: &Point3<f64>) -> bool {
@@ -187,4 +230,55 @@ pub fn read_stations(path: &Path) -> plumb::Result<Vec<Station>> {
         return Err(plumb::Error::input(path, None, "no stations in the file"));
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::simulate::raycast::Scene;
+    use plumb::design::Surface;
+    use plumb::geom::{PlaneFrame, Point2, UnitVector3};
+
+    /// An up-facing `w` x `w` square centred at `c`.
+    fn floor(id: &str, c: Point3<f64>, w: f64) -> Surface {
+        let frame = PlaneFrame::with_surface_axes(c, UnitVector3::new_normalize(Vector3::z()));
+        let h = w / 2.0;
+        Surface {
+            id: id.into(),
+            element: 0,
+            frame,
+            rings: vec![vec![
+                Point2::new(-h, -h),
+                Point2::new(h, -h),
+                Point2::new(h, h),
+                Point2::new(-h, h),
+            ]],
+            centroid: c,
+            area: w * w,
+            extent: [[-h, h], [-h, h]],
+            zone: None,
+            zone_kind: None,
+        }
+    }
+
+    #[test]
+    fn a_station_stands_on_each_covered_floor_big_enough_for_a_tripod() {
+        // A roof 3 m over the floor at the origin; nothing over the terrace at x = 20.
+        let roof = [[-4.0, -4.0], [4.0, -4.0], [4.0, 4.0], [-4.0, 4.0]]
+            .map(|[x, y]| Point3::new(x, y, 3.0));
+        let scene = Scene::new(
+            vec![[roof[0], roof[1], roof[2]], [roof[0], roof[2], roof[3]]],
+            vec![0, 0],
+        );
+        let surfaces = vec![
+            floor("room", Point3::new(0.0, 0.0, 0.0), 5.0),
+            floor("again", Point3::new(0.2, 0.0, 0.0), 5.0),
+            floor("tread", Point3::new(2.0, 2.0, 0.5), 1.0),
+            floor("terrace", Point3::new(20.0, 0.0, 0.0), 5.0),
+        ];
+        let st = floor_stations(&surfaces, &scene, &StationOptions::default());
+        let names: Vec<&str> = st.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(names, ["floor-room"]);
+        assert!((st[0].position - Point3::new(0.0, 0.0, 1.5)).norm() < 1e-12);
+    }
 }

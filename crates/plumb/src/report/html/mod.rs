@@ -27,6 +27,7 @@ fn status_word(s: Status) -> &'static str {
         Status::Undecidable => "undecidable",
         Status::NotFound => "not found",
         Status::InsufficientCoverage => "insufficient coverage",
+        Status::NotMeasurable => "not measurable",
     }
 }
 
@@ -147,7 +148,7 @@ fn verdict(h: &mut String, r: &Report) {
     };
     let _ = writeln!(
         h,
-        "<div class=\"verdict {class}\"><b>{word}</b>{}. {} of {} surfaces out of limits ({} exterior, {} interior); {} undecidable, {} not found, {} insufficient coverage.</div>",
+        "<div class=\"verdict {class}\"><b>{word}</b>{}. {} of {} surfaces out of limits ({} exterior, {} interior); {} undecidable, {} not found, {} insufficient coverage, {} not measurable.</div>",
         esc(&s.reason),
         s.out_of_limits,
         s.surfaces,
@@ -155,7 +156,8 @@ fn verdict(h: &mut String, r: &Report) {
         s.interior_out_of_limits,
         s.undecidable,
         s.not_found,
-        s.insufficient_coverage
+        s.insufficient_coverage,
+        s.not_measurable
     );
     let _ = writeln!(
         h,
@@ -281,7 +283,7 @@ fn max_abs_delta(s: &SurfaceReport) -> Option<f64> {
         .reduce(f64::max)
 }
 
-fn counts(list: &[&SurfaceReport]) -> [usize; 5] {
+fn counts(list: &[&SurfaceReport]) -> [usize; 6] {
     let c = |st: Status| list.iter().filter(|s| s.status == st).count();
     [
         c(Status::Ok),
@@ -289,6 +291,7 @@ fn counts(list: &[&SurfaceReport]) -> [usize; 5] {
         c(Status::Undecidable),
         c(Status::NotFound),
         c(Status::InsufficientCoverage),
+        c(Status::NotMeasurable),
     ]
 }
 
@@ -308,7 +311,7 @@ fn grouped(
 }
 
 const COUNT_HEADS: &str =
-    "<th>ok</th><th>out of limits</th><th>undecidable</th><th>not found</th><th>insufficient</th>";
+    "<th>ok</th><th>out of limits</th><th>undecidable</th><th>not found</th><th>insufficient</th><th>not measurable</th>";
 
 fn element_summary(h: &mut String, r: &Report) {
     let _ = write!(h, "<section><h2>Elements</h2><div class=\"scroll\"><table class=\"sortable\"><thead><tr><th class=\"l\">element</th><th class=\"l\">class</th><th>surfaces</th>{COUNT_HEADS}<th>max |delta| m</th></tr></thead><tbody>");
@@ -335,7 +338,7 @@ fn element_summary(h: &mut String, r: &Report) {
     h.push_str("</tbody></table></div></section>\n");
 }
 
-fn count_cells(c: &[usize; 5]) -> String {
+fn count_cells(c: &[usize; 6]) -> String {
     c.iter().map(|n| format!("<td>{n}</td>")).collect()
 }
 
@@ -406,6 +409,7 @@ fn surface_table(h: &mut String, r: &Report) {
         Status::InsufficientCoverage => 2,
         Status::NotFound => 3,
         Status::Ok => 4,
+        Status::NotMeasurable => 5,
     };
     for s in &r.surfaces {
         let side = |a: Option<[Option<f64>; 2]>, k: usize| a.and_then(|a| a[k]);

@@ -45,6 +45,7 @@ pub(super) fn views(h: &mut String, r: &Report, surfaces: &[Surface]) {
         ("2 limits exceeded", "background:var(--bad)"),
         ("undecidable", "background:var(--und)"),
         ("not found", "background:var(--nf)"),
+        ("not measurable", "background:#ebebeb"),
         (
             "insufficient coverage",
             "background:repeating-linear-gradient(45deg,#ddd 0 3px,#888 3px 5px)",
