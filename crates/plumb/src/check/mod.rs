@@ -121,20 +121,7 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         &measurable::MeasurableOptions::at_voxel(opts.voxel),
     );
     let regs = clock.run("register", None, || {
-        // Only what a station can see may pull the pose: a buried footing's faces would
-        // otherwise take the ground plane.
-        let seen: Vec<Surface> = (design.surfaces.iter().zip(&unmeasurable))
-            .filter(|(_, u)| measurable::visible(**u))
-            .map(|(s, _)| s.clone())
-            .collect();
-        let target = crate::register::sample_surfaces(&seen, 0.02);
-        let ropts = crate::register::RegisterOptions {
-            scan_path: opts.scan.clone(),
-            facing_cell: (2.0 * opts.voxel).max(0.03),
-            search_pose: !opts.scan_in_design_frame,
-            ..Default::default()
-        };
-        crate::register::register_candidates(&cloud, &target, &ropts)
+        register_seen(&cloud, &design.surfaces, &unmeasurable, opts)
     })?;
     let match_opts = MatchOptions::default();
     let place = |reg: &Registration, clock: &mut StageClock<'_>| {
@@ -196,6 +183,28 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         deviations,
         skipped: design.skipped,
     })
+}
+
+/// Registers the cleaned scan onto the design surfaces a station can see: a buried footing's
+/// underside would otherwise take the ground plane.
+fn register_seen(
+    cloud: &PointCloud,
+    surfaces: &[Surface],
+    unmeasurable: &[Option<measurable::Unmeasurable>],
+    opts: &CheckOptions,
+) -> Result<Vec<Registration>> {
+    let seen: Vec<Surface> = (surfaces.iter().zip(unmeasurable))
+        .filter(|(_, u)| measurable::visible(**u))
+        .map(|(s, _)| s.clone())
+        .collect();
+    let target = crate::register::sample_surfaces(&seen, 0.02);
+    let ropts = crate::register::RegisterOptions {
+        scan_path: opts.scan.clone(),
+        facing_cell: (2.0 * opts.voxel).max(0.03),
+        search_pose: !opts.scan_in_design_frame,
+        ..Default::default()
+    };
+    crate::register::register_candidates(cloud, &target, &ropts)
 }
 
 /// The two input branches: the design is prepared while the scan streams in (the slow,

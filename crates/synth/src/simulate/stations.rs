@@ -125,7 +125,7 @@ const MAX_CEILING_M: f64 = 20.0;
 
 /// One station on each covered floor: every up-facing level design surface of at least
 /// [`MIN_ROOM_FLOOR_M2`] whose plan centre lies on it and has the design above it within
-/// [`MAX_CEILING_M`] (a roof or the storey above). For designs whose rooms are not modelled.
+/// `MAX_CEILING_M` (a roof or the storey above). For designs whose rooms are not modelled.
 pub fn floor_stations(
     surfaces: &[plumb::design::Surface],
     scene: &super::raycast::Scene,
