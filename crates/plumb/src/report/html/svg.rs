@@ -1,5 +1,5 @@
 //! The plan and the two elevations: every surface facing the viewer drawn as an SVG path
-//! coloured by its verdict, walls seen edge-on as lines, ids as labels.
+//! coloured by its verdict, walls seen edge-on as lines, ids as labels where they fit.
 
 use super::{css_rgb, esc, fill, status_word};
 use crate::design::Surface;
@@ -7,6 +7,8 @@ use crate::geom::Vector3;
 use crate::report::deviations::status_rgb;
 use crate::report::{Report, Status};
 use std::fmt::Write as _;
+
+mod labels;
 
 /// A view direction: screen right, screen up, and towards the viewer.
 struct View {
@@ -16,9 +18,9 @@ struct View {
     toward: Vector3<f64>,
 }
 
-/// The drawings section: the verdict legend, then the plan and the two elevations.
-pub(super) fn views(h: &mut String, r: &Report, surfaces: &[Surface]) {
-    let list = [
+/// The three views: the plan and the two elevations.
+fn view_list() -> [View; 3] {
+    [
         View {
             name: "Plan (from above)",
             right: Vector3::x(),
@@ -37,7 +39,11 @@ pub(super) fn views(h: &mut String, r: &Report, surfaces: &[Surface]) {
             up: Vector3::z(),
             toward: Vector3::x(),
         },
-    ];
+    ]
+}
+
+/// The drawings section: the verdict legend, then the plan and the two elevations.
+pub(super) fn views(h: &mut String, r: &Report, surfaces: &[Surface]) {
     h.push_str("<section><h2>Views</h2><div class=\"legend\">");
     for (label, style) in [
         ("ok", "background:var(--ok)"),
@@ -54,10 +60,10 @@ pub(super) fn views(h: &mut String, r: &Report, surfaces: &[Surface]) {
         let _ = write!(h, "<span><i style=\"{style}\"></i>{label}</span>");
     }
     h.push_str("</div><div class=\"views\">");
-    for v in &list {
+    for v in &view_list() {
         svg_view(h, v, r, surfaces);
     }
-    h.push_str("</div><p class=\"muted\">Each view shows the surfaces facing the viewer, far ones first; hover a surface for its verdict.</p></section>\n");
+    h.push_str("</div><p class=\"muted\">Each view shows the surfaces facing the viewer, far ones first. Ids are written where they fit, out-of-limits and undecidable surfaces first; hover any surface for its id and verdict, or find it in the tables below.</p></section>\n");
 }
 
 /// A surface in a view: depth towards the viewer, index, screen rings, screen centroid.
@@ -82,31 +88,61 @@ impl Screen {
     fn y(&self, p: f64) -> f64 {
         (self.hi[1] - p + self.pad) * self.scale
     }
+
+    /// The drawing's width and height in SVG units (the width is always 1000).
+    fn size(&self) -> [f64; 2] {
+        [
+            (self.hi[0] - self.lo[0] + 2.0 * self.pad) * self.scale,
+            (self.hi[1] - self.lo[1] + 2.0 * self.pad) * self.scale,
+        ]
+    }
 }
 
-fn svg_view(h: &mut String, v: &View, r: &Report, surfaces: &[Surface]) {
+/// A view laid out on screen: the facing surfaces (far first), the edge-on ones, the
+/// screen mapping and the base label font.
+struct Layout {
+    items: Vec<Projected>,
+    edges: Vec<Edge>,
+    screen: Screen,
+    font: f64,
+}
+
+/// The layout of `v`, or `None` when nothing faces that way.
+fn layout(v: &View, surfaces: &[Surface]) -> Option<Layout> {
     let (mut items, edges) = project_surfaces(v, surfaces);
     let (lo, hi) = screen_bounds(&items, &edges);
-    let _ = write!(h, "<figure><figcaption>{}</figcaption>", v.name);
     if (items.is_empty() && edges.is_empty()) || hi[0] <= lo[0] || hi[1] <= lo[1] {
-        h.push_str("<p class=\"muted\">no surface faces this way</p></figure>");
-        return;
+        return None;
     }
     items.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     let (w, ht) = (hi[0] - lo[0], hi[1] - lo[1]);
     let pad = 0.04 * w.max(ht);
     let scale = 1000.0 / (w + 2.0 * pad);
-    let (vw, vh) = (1000.0f64, (ht + 2.0 * pad) * scale);
-    let font = vw.max(vh) * 0.022;
     let screen = Screen { lo, hi, pad, scale };
+    let [vw, vh] = screen.size();
+    Some(Layout {
+        items,
+        edges,
+        screen,
+        font: vw.max(vh) * 0.022,
+    })
+}
+
+fn svg_view(h: &mut String, v: &View, r: &Report, surfaces: &[Surface]) {
+    let _ = write!(h, "<figure><figcaption>{}</figcaption>", v.name);
+    let Some(lay) = layout(v, surfaces) else {
+        h.push_str("<p class=\"muted\">no surface faces this way</p></figure>");
+        return;
+    };
+    let [vw, vh] = lay.screen.size();
     let _ = write!(
         h,
         "<svg viewBox=\"0 0 {vw:.0} {vh:.0}\" role=\"img\" aria-label=\"{}\"><defs><pattern id=\"hatch\" width=\"8\" height=\"8\" patternUnits=\"userSpaceOnUse\" patternTransform=\"rotate(45)\"><rect width=\"8\" height=\"8\" fill=\"#dddddd\"/><line x1=\"0\" y1=\"0\" x2=\"0\" y2=\"8\" stroke=\"#888\" stroke-width=\"3\"/></pattern></defs>",
         v.name
     );
-    svg_faces(h, &items, r, &screen);
-    svg_edges(h, &edges, r, &screen, vw.max(vh) * 0.008);
-    svg_labels(h, v, r, (&items, &edges), &screen, font);
+    svg_faces(h, &lay.items, r, &lay.screen);
+    svg_edges(h, &lay.edges, r, &lay.screen, vw.max(vh) * 0.008);
+    labels::write(h, r, &view_labels(v, r, &lay));
     h.push_str("</svg></figure>");
 }
 
@@ -215,54 +251,19 @@ fn svg_edges(h: &mut String, edges: &[Edge], r: &Report, screen: &Screen, stroke
     }
 }
 
-/// Surface ids written over the surfaces, sized to fit within `font`.
-fn svg_labels(
-    h: &mut String,
-    v: &View,
-    r: &Report,
-    (items, edges): (&[Projected], &[Edge]),
-    screen: &Screen,
-    font: f64,
-) {
-    let labelled = items
-        .iter()
-        .map(|(_, i, rings, c)| (*i, *c, ring_size(rings)))
-        // Edge-on labels only in the plan (walls); in elevations they are reveals, whose
-        // labels would crowd the openings.
-        .chain(edges.iter().filter(|_| v.toward.z > 0.5).map(|(i, a, b)| {
-            let c = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
-            (*i, c, [(a[0] - b[0]).hypot(a[1] - b[1]), 0.0])
-        }));
-    for (i, c, size) in labelled {
-        if let Some(rep) = r.surfaces.get(i) {
-            // As large as fits across the surface, but readable: between 40 % and 100 % of the
-            // base size (small surfaces get small labels rather than none).
-            let chars = rep.design.id.chars().count().max(1) as f64;
-            let fit = size[0] * screen.scale / (0.6 * chars);
-            let font = fit.clamp(font * 0.4, font);
-            let _ = write!(
-                h,
-                "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"{font:.0}\" text-anchor=\"middle\" dominant-baseline=\"middle\" fill=\"#111\" stroke=\"#fff\" stroke-width=\"{:.1}\" paint-order=\"stroke\">{}</text>",
-                screen.x(c[0]),
-                screen.y(c[1]),
-                font * 0.25,
-                esc(&rep.design.id)
-            );
-        }
-    }
-}
-
-/// Width and height of a projected polygon's outer ring.
-fn ring_size(rings: &[Vec<[f64; 2]>]) -> [f64; 2] {
-    let Some(outer) = rings.first() else {
-        return [0.0; 2];
-    };
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in outer {
-        lo = [lo[0].min(p[0]), lo[1].min(p[1])];
-        hi = [hi[0].max(p[0]), hi[1].max(p[1])];
-    }
-    [hi[0] - lo[0], hi[1] - lo[1]]
+/// The labels `v` writes: every face and (in the plan) every wall seen edge-on offers one,
+/// [`labels::place`] keeps those that are readable and clear of each other.
+fn view_labels(v: &View, r: &Report, lay: &Layout) -> Vec<labels::Candidate> {
+    let (screen, font) = (&lay.screen, lay.font);
+    let faces = (lay.items.iter()).filter_map(|(_, i, rings, c)| {
+        labels::face(r.surfaces.get(*i)?, *i, rings, *c, screen, font)
+    });
+    // Edge-on labels only in the plan (walls); in elevations they are reveals, whose
+    // labels would crowd the openings.
+    let plan = v.toward.z > 0.5;
+    let edges = (lay.edges.iter().filter(|_| plan))
+        .filter_map(|(i, a, b)| labels::edge(r.surfaces.get(*i)?, *i, [*a, *b], screen, font));
+    labels::place(faces.chain(edges).collect())
 }
 
 /// The screen segment of a surface seen edge-on: its extent along the in-plane direction
