@@ -159,6 +159,17 @@ struct SimulateArgs {
     /// Then move it by this offset, `x,y,z` metres (e.g. a georeferenced survey's 10^5 m).
     #[arg(long, value_delimiter = ',', default_values_t = [0.0, 0.0, 0.0])]
     offset: Vec<f64>,
+    /// Build the whole building scaled along a design axis about its minimum on that axis,
+    /// `AXIS=FACTOR` (e.g. `x=1.03`); once per axis.
+    #[arg(long, value_name = "AXIS=FACTOR")]
+    scale: Vec<String>,
+    /// Build an element (by name or IFC GlobalId) translated, `ELEMENT=dx,dy,dz` metres;
+    /// repeatable.
+    #[arg(long = "move", value_name = "ELEMENT=DX,DY,DZ")]
+    moves: Vec<String>,
+    /// Leave an element (by name or IFC GlobalId) unbuilt; repeatable.
+    #[arg(long, value_name = "ELEMENT")]
+    delete: Vec<String>,
     /// Hide the progress bars.
     #[arg(long)]
     no_progress: bool,
@@ -299,8 +310,23 @@ fn simulate(a: SimulateArgs) -> anyhow::Result<u8> {
         seed,
         yaw,
         offset,
+        scale,
+        moves,
+        delete,
         no_progress,
     } = a;
+    use plumb_synth::simulate::Edit;
+    let mut edits: Vec<Edit> = scale
+        .iter()
+        .map(|s| Edit::parse_scale(s))
+        .collect::<Result<_, _>>()?;
+    edits.extend(
+        moves
+            .iter()
+            .map(|m| Edit::parse_move(m))
+            .collect::<Result<Vec<_>, _>>()?,
+    );
+    edits.extend(delete.iter().map(|d| Edit::delete(d)));
     let [x, y, z] = offset[..] else {
         anyhow::bail!("--offset takes one x,y,z");
     };
@@ -325,6 +351,7 @@ fn simulate(a: SimulateArgs) -> anyhow::Result<u8> {
         placement: Default::default(),
         coverage_cell_m: 0.05,
         pose,
+        edits,
     };
     let bars = Bars::new(no_progress);
     let t = plumb_synth::simulate::simulate_design(&req, bars.as_progress())?;

@@ -148,6 +148,71 @@ fn a_buried_footing_does_not_pull_the_pose() {
     );
 }
 
+/// The thesis building built 3 % long in x: a side along x is built 1.03 times its design
+/// length, one along y as designed, and the returns still land on the surfaces they were built
+/// from.
+#[test]
+fn a_scaled_building_has_its_built_dims_in_the_truth() {
+    let d = tempfile::tempdir().unwrap();
+    let (design, zones) = thesis_design(d.path());
+    let (scan, truth) = (d.path().join("scan.laz"), d.path().join("truth.json"));
+    let out = plumb()
+        .args(["simulate", "--no-progress", "--step", "0.6", "--seed", "3"])
+        .args(["--scale", "x=1.03"])
+        .arg("--design")
+        .arg(&design)
+        .arg("--zones")
+        .arg(&zones)
+        .arg("--scan")
+        .arg(&scan)
+        .arg("--truth")
+        .arg(&truth)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let t = common::json(&truth);
+    assert_eq!(t["options"]["edits"][0]["edit"], "scale");
+    assert_eq!(t["options"]["edits"][0]["axis"], "x");
+    assert_eq!(t["options"]["step_deg"], 0.6);
+    let prepared = plumb::check::prepare_design(&design, Some(&zones)).unwrap();
+    let surfaces = t["surfaces"].as_array().unwrap();
+    assert_eq!(surfaces.len(), prepared.surfaces.len());
+    // The first wide vertical surface whose `u` runs along `axis` (and `v` up).
+    let along = |axis: usize| {
+        let i = (prepared.surfaces.iter())
+            .position(|s| {
+                s.frame.u[axis].abs() > 0.999 && s.frame.v.z.abs() > 0.999 && s.dims()[0] > 2.0
+            })
+            .expect("a wall face along the axis");
+        assert_eq!(surfaces[i]["id"], prepared.surfaces[i].id.as_str());
+        let dims = |k: &str| [0, 1].map(|j| surfaces[i][k][j].as_f64().unwrap());
+        (dims("design_dims_m"), dims("built_dims_m"))
+    };
+    let (design_x, built_x) = along(0);
+    assert!(
+        (built_x[0] - 1.03 * design_x[0]).abs() < 1e-9,
+        "{built_x:?} {design_x:?}"
+    );
+    assert!((built_x[1] - design_x[1]).abs() < 1e-12);
+    let (design_y, built_y) = along(1);
+    assert_eq!(built_y, design_y);
+    assert!(surfaces
+        .iter()
+        .all(|s| s["built"] == true && s.get("moved_m").is_none()));
+    let seen = surfaces
+        .iter()
+        .filter(|s| s["seen_share"].as_f64().unwrap() > 0.5)
+        .count();
+    assert!(
+        seen > 80,
+        "{seen} of 116 seen over half: the returns map back to the design"
+    );
+}
+
 #[test]
 fn bad_simulate_requests_are_one_line_errors() {
     let d = tempfile::tempdir().unwrap();
@@ -162,6 +227,13 @@ fn bad_simulate_requests_are_one_line_errors() {
             "scan.las",
             "line 2",
         ),
+        (vec!["--delete", "nope"], "scan.las", "--delete nope"),
+        (
+            vec!["--move", "nope=0,0,1"],
+            "scan.las",
+            "--move nope=0,0,1",
+        ),
+        (vec!["--scale", "w=1.1"], "scan.las", "--scale w=1.1"),
     ] {
         let out = plumb()
             .args(["simulate", "--no-progress"])

@@ -7,13 +7,15 @@
 //! Every random draw is a hash of the seed and the ray's index, so the scan does not depend on
 //! the thread count.
 
+pub mod edits;
 pub mod raycast;
 pub mod run;
 pub mod stations;
 pub mod truth;
 
+pub use edits::{apply_edits, AsBuilt, Axis, Edit};
 pub use raycast::Scene;
-pub use run::{simulate_design, SimRequest, SimTruth};
+pub use run::{simulate_design, SimRequest, SimTruth, TruthOptions};
 pub use stations::{auto_stations, floor_stations, read_stations, Station, StationOptions};
 pub use truth::{surface_truth, SurfaceSeen};
 

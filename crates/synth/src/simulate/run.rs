@@ -2,8 +2,9 @@
 //! and its truth (both atomically).
 
 use super::{
-    auto_stations, floor_stations, read_stations, scene_of, simulate, stations::ground_level,
-    surface_truth, SimOptions, SimScan, Station, StationOptions, SurfaceSeen,
+    apply_edits, auto_stations, floor_stations, read_stations, scene_of, simulate,
+    stations::ground_level, surface_truth, AsBuilt, Edit, SimOptions, SimScan, Station,
+    StationOptions, SurfaceSeen,
 };
 use plumb::check::{prepare_design, PreparedDesign};
 use plumb::error::{Error, Result};
@@ -37,6 +38,18 @@ pub struct SimRequest {
     /// Where the scanner's frame stands relative to the design (design → scan): the scan is
     /// written in its own frame, as an unregistered survey is; identity writes it in the design's.
     pub pose: Isometry3<f64>,
+    /// How the building is built other than designed; empty: exactly as designed.
+    pub edits: Vec<Edit>,
+}
+
+/// The truth's record of how the scan was made.
+#[derive(Debug, Serialize)]
+pub struct TruthOptions {
+    /// How the stations scanned.
+    #[serde(flatten)]
+    pub scan: SimOptions,
+    /// The as-built edits, in the order given.
+    pub edits: Vec<Edit>,
 }
 
 /// The truth file.
@@ -46,8 +59,8 @@ pub struct SimTruth {
     pub schema: &'static str,
     /// The design, as given.
     pub design: String,
-    /// How the stations scanned.
-    pub options: SimOptions,
+    /// How the stations scanned, and how the building was built.
+    pub options: TruthOptions,
     /// The stations.
     pub stations: Vec<Station>,
     /// Rays cast, and points written (outliers included).
@@ -68,37 +81,29 @@ pub struct SimTruth {
 pub fn simulate_design(req: &SimRequest, progress: &dyn Progress) -> Result<SimTruth> {
     check_request(req)?;
     let prepared = prepare_design(&req.design, req.zones.as_deref())?;
-    let scene = scene_of(
-        &prepared.design,
-        ground_level(&prepared.design),
-        &req.options,
-    );
-    let stations = match &req.stations {
-        Some(p) => read_stations(p)?,
-        None => {
-            let mut st = auto_stations(&prepared.design, &prepared.zones, &req.placement);
-            // A design without rooms (no IfcSpace, no zone model) is still scanned inside, as
-            // a surveyor would: from every covered floor.
-            if !st.iter().any(|s| !s.name.starts_with("ring-")) {
-                st.extend(floor_stations(&prepared.surfaces, &scene, &req.placement));
-            }
-            st
-        }
+    let built = apply_edits(&prepared.design, &req.edits)?;
+    let ground = ground_level(&prepared.design);
+    let design_scene = scene_of(&prepared.design, ground, &req.options);
+    // The survey is planned on the design, so the stations stand where the design puts them
+    // whatever was built.
+    let stations = place_stations(req, &prepared, &design_scene)?;
+    let scene = if req.edits.is_empty() {
+        design_scene
+    } else {
+        drop(design_scene);
+        scene_of(&built.design, ground, &req.options)
     };
-    if stations.is_empty() {
-        return Err(Error::unusable(&req.design, "no station could be placed"));
-    }
     progress.start("scan", Some(stations.len() as u64));
-    let scan = simulate(&scene, &stations, &req.options);
+    let mut scan = simulate(&scene, &stations, &req.options);
     progress.finish("scan");
+    back_to_design(&built, &mut scan);
     if scan.positions.is_empty() {
         return Err(Error::unusable(
             &req.design,
             "the stations see nothing of the design",
         ));
     }
-    let truth = truth_of(req, &prepared, stations, &scan);
-    let mut scan = scan;
+    let truth = truth_of(req, &prepared, &built, stations, &scan);
     if req.pose != Isometry3::identity() {
         for p in &mut scan.positions {
             *p = req.pose * *p;
@@ -112,6 +117,42 @@ pub fn simulate_design(req: &SimRequest, progress: &dyn Progress) -> Result<SimT
         std::io::Write::write_all(w, b"\n")
     })?;
     Ok(truth)
+}
+
+/// The planned stations, or else stations placed on the design.
+fn place_stations(
+    req: &SimRequest,
+    prepared: &PreparedDesign,
+    scene: &super::Scene,
+) -> Result<Vec<Station>> {
+    let stations = match &req.stations {
+        Some(p) => read_stations(p)?,
+        None => {
+            let mut st = auto_stations(&prepared.design, &prepared.zones, &req.placement);
+            // A design without rooms (no IfcSpace, no zone model) is still scanned inside, as
+            // a surveyor would: from every covered floor.
+            if !st.iter().any(|s| !s.name.starts_with("ring-")) {
+                st.extend(floor_stations(&prepared.surfaces, scene, &req.placement));
+            }
+            st
+        }
+    };
+    if stations.is_empty() {
+        return Err(Error::unusable(&req.design, "no station could be placed"));
+    }
+    Ok(stations)
+}
+
+/// Takes every element return back through its element's edit, so the truth can judge it
+/// against the design surface it was built from; the positions written stay as built. Outliers
+/// and ground returns, which belong to no element, are left as they are.
+fn back_to_design(built: &AsBuilt, scan: &mut SimScan) {
+    for (x, src) in scan.exact.iter_mut().zip(&mut scan.source) {
+        if let Some(&e) = built.design_index.get(*src as usize) {
+            *src = e as u32;
+            *x = built.to_design(e, x);
+        }
+    }
 }
 
 fn check_request(req: &SimRequest) -> Result<()> {
@@ -168,19 +209,24 @@ fn write_scan(path: &Path, scan: &SimScan) -> Result<()> {
 fn truth_of(
     req: &SimRequest,
     prepared: &PreparedDesign,
+    built: &AsBuilt,
     stations: Vec<Station>,
     scan: &SimScan,
 ) -> SimTruth {
-    let surfaces = surface_truth(
+    let mut surfaces = surface_truth(
         scan,
         &prepared.surfaces,
         prepared.design.elements.len(),
         req.coverage_cell_m,
     );
+    built.annotate(&mut surfaces, &prepared.surfaces);
     SimTruth {
         schema: TRUTH_SCHEMA,
         design: req.design.display().to_string(),
-        options: req.options,
+        options: TruthOptions {
+            scan: req.options,
+            edits: req.edits.clone(),
+        },
         stations,
         rays: scan.rays,
         points: scan.positions.len(),

@@ -24,6 +24,13 @@ pub struct SurfaceSeen {
     pub points: usize,
     /// Share of the surface's cells (of `cell_m`) that hold a return, 0..1.
     pub seen_share: f64,
+    /// Whether the surface's element is built (not deleted).
+    pub built: bool,
+    /// Side lengths as built, metres (null when not built).
+    pub built_dims_m: Option<[f64; 2]>,
+    /// The move its element is built with, metres; omitted when not moved.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub moved_m: Option<[f64; 3]>,
 }
 
 /// The surface of `surfaces` (all of one element, by index) that the exact return `p` lies on.
@@ -34,7 +41,9 @@ fn surface_at(p: &Point3<f64>, of_element: &[usize], surfaces: &[Surface]) -> Op
     })
 }
 
-/// Per design surface: its returns and the share of its `cell_m` cells they cover.
+/// Per design surface: its returns and the share of its `cell_m` cells they cover. The exact
+/// returns are in the design frame; the surfaces are taken as built exactly as designed (see
+/// [`super::edits::AsBuilt::annotate`] for a scan of edits).
 pub fn surface_truth(
     scan: &SimScan,
     surfaces: &[Surface],
@@ -71,6 +80,9 @@ pub fn surface_truth(
             design_dims_m: s.dims(),
             points,
             seen_share: seen_share(s, seen, cell_m),
+            built: true,
+            built_dims_m: Some(s.dims()),
+            moved_m: None,
         })
         .collect()
 }
