@@ -34,27 +34,15 @@ fn real_houses_simulated_built_exactly_are_compliant() {
             dir.path().join(format!("{name}.json")),
             dir.path().join(&name),
         );
-        let sim = Command::cargo_bin("plumb")
-            .unwrap()
-            .args(["simulate", "--no-progress", "--step", "0.4", "--seed", "17"])
-            .args([
-                "--yaw",
-                &yaw.to_string(),
-                "--offset",
-                "452000.5,5410000.25,80",
-            ])
-            .arg("--design")
-            .arg(&ifc)
-            .arg("--scan")
-            .arg(&scan)
-            .arg("--truth")
-            .arg(&truth)
-            .output()
-            .unwrap();
-        assert!(
-            sim.status.success(),
-            "{name}: {}",
-            String::from_utf8_lossy(&sim.stderr)
+        let yaw = yaw.to_string();
+        let args = ["--step", "0.4", "--seed", "17", "--yaw", &yaw];
+        let offset = ["--offset", "452000.5,5410000.25,80"];
+        common::simulate(
+            &ifc,
+            None,
+            &scan,
+            &truth,
+            &[&args[..], &offset[..]].concat(),
         );
         let t0 = std::time::Instant::now();
         let check = Command::cargo_bin("plumb")

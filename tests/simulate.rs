@@ -24,22 +24,12 @@ fn a_simulated_scan_of_the_exact_building_is_checked_compliant() {
     let d = tempfile::tempdir().unwrap();
     let (design, zones) = thesis_design(d.path());
     let (scan, truth) = (d.path().join("scan.laz"), d.path().join("truth.json"));
-    let out = plumb()
-        .args(["simulate", "--no-progress", "--step", "0.6", "--seed", "3"])
-        .arg("--design")
-        .arg(&design)
-        .arg("--zones")
-        .arg(&zones)
-        .arg("--scan")
-        .arg(&scan)
-        .arg("--truth")
-        .arg(&truth)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    common::simulate(
+        &design,
+        Some(&zones),
+        &scan,
+        &truth,
+        &["--step", "0.6", "--seed", "3"],
     );
     let t: serde_json::Value = serde_json::from_slice(&std::fs::read(&truth).unwrap()).unwrap();
     assert_eq!(t["schema"], "plumb.simulate/1");
@@ -89,21 +79,14 @@ fn a_buried_footing_does_not_pull_the_pose() {
         d.path().join("truth.json"),
         d.path().join("out"),
     );
-    let sim = plumb()
-        .args(["simulate", "--no-progress", "--step", "0.6", "--seed", "5"])
-        .args(["--yaw", "121", "--offset", "452000.5,5410000.25,80"])
-        .arg("--design")
-        .arg(&ifc)
-        .arg("--scan")
-        .arg(&scan)
-        .arg("--truth")
-        .arg(&truth)
-        .output()
-        .unwrap();
-    assert!(
-        sim.status.success(),
-        "{}",
-        String::from_utf8_lossy(&sim.stderr)
+    let args = ["--step", "0.6", "--seed", "5", "--yaw", "121"];
+    let offset = ["--offset", "452000.5,5410000.25,80"];
+    common::simulate(
+        &ifc,
+        None,
+        &scan,
+        &truth,
+        &[&args[..], &offset[..]].concat(),
     );
     let check = plumb()
         .args(["check", "--no-progress"])
@@ -156,24 +139,8 @@ fn a_scaled_building_has_its_built_dims_in_the_truth() {
     let d = tempfile::tempdir().unwrap();
     let (design, zones) = thesis_design(d.path());
     let (scan, truth) = (d.path().join("scan.laz"), d.path().join("truth.json"));
-    let out = plumb()
-        .args(["simulate", "--no-progress", "--step", "0.6", "--seed", "3"])
-        .args(["--scale", "x=1.03"])
-        .arg("--design")
-        .arg(&design)
-        .arg("--zones")
-        .arg(&zones)
-        .arg("--scan")
-        .arg(&scan)
-        .arg("--truth")
-        .arg(&truth)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let args = ["--step", "0.6", "--seed", "3", "--scale", "x=1.03"];
+    common::simulate(&design, Some(&zones), &scan, &truth, &args);
     let t = common::json(&truth);
     assert_eq!(t["options"]["edits"][0]["edit"], "scale");
     assert_eq!(t["options"]["edits"][0]["axis"], "x");

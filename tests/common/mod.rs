@@ -91,3 +91,34 @@ pub fn pose_error(
     let cos = ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
     (cos.acos().to_degrees(), moved)
 }
+
+/// `plumb simulate --no-progress ARGS… --design D [--zones Z] --scan S --truth T` through the
+/// real binary; panics with the design and stderr when it fails.
+#[allow(dead_code)]
+pub fn simulate(
+    design: &std::path::Path,
+    zones: Option<&std::path::Path>,
+    scan: &std::path::Path,
+    truth: &std::path::Path,
+    args: &[&str],
+) {
+    let mut cmd = assert_cmd::Command::cargo_bin("plumb").unwrap();
+    cmd.args(["simulate", "--no-progress"]).args(args);
+    cmd.arg("--design").arg(design);
+    if let Some(z) = zones {
+        cmd.arg("--zones").arg(z);
+    }
+    let out = cmd
+        .arg("--scan")
+        .arg(scan)
+        .arg("--truth")
+        .arg(truth)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "simulate {}: {}",
+        design.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -20,7 +20,7 @@ pub(super) fn observed_edge(
     let other = 1 - axis;
     let sign = if is_max { 1.0 } else { -1.0 };
     let h = opts.spacing;
-    let sparse = h > SPARSE_RATIO * opts.voxel;
+    let sparse = h > opts.sparse_ratio * opts.voxel;
     let mut extremes: Vec<f64> = Vec::with_capacity(bands.len());
     let mut xs: Vec<f64> = Vec::new();
     for &(lo, hi) in bands {
@@ -77,10 +77,6 @@ pub(super) fn observed_edge(
     let sigma = (gap_sd.powi(2) + sd * sd / agree.len() as f64).sqrt();
     Some((pos, sigma))
 }
-
-/// A surface's points are raw scan samples, not voxel centroids, when their spacing exceeds
-/// the voxel by this ratio (a voxelised dense scan spaces its centroids about one voxel apart).
-const SPARSE_RATIO: f64 = 1.25;
 
 /// Expected distance from the last row of points to the edge. Each of the last row's k voxel
 /// centroids lies up to half a cell inside the edge (the centre of the covered part), the

@@ -38,9 +38,13 @@ pub struct MeasureOptions {
     /// its own points' spacing where the scan is sparser than the voxel grid (far from the
     /// stations, at grazing angles), since every end model scales with the real sampling.
     pub spacing: f64,
-    /// The working resolution (the voxel size), metres: where a surface's spacing exceeds it,
-    /// its points are raw scan samples, not voxel centroids.
+    /// The working resolution (the voxel size), metres.
     pub voxel: f64,
+    /// A surface's points are raw scan samples, not voxel centroids, when their spacing
+    /// exceeds the voxel by this ratio (a voxelised dense scan spaces its centroids about one
+    /// voxel apart; 1.25 leaves room for the centroids' jitter). Raw samples end half a
+    /// spacing short of an edge on average; centroids much less.
+    pub sparse_ratio: f64,
     /// Below this observed fraction of its area a surface is `insufficient_coverage`.
     pub min_coverage: f64,
     /// Fewest points a surface needs for a plane fit.
@@ -58,6 +62,7 @@ impl Default for MeasureOptions {
         MeasureOptions {
             spacing: 0.02,
             voxel: 0.02,
+            sparse_ratio: 1.25,
             min_coverage: 0.2,
             min_points: 20,
             agree_tol: 0.03,

@@ -29,6 +29,12 @@ pub struct StationOptions {
     pub ring_clearance_m: f64,
     /// Height of the optical centre above the ground (a tripod), metres.
     pub height_m: f64,
+    /// Smallest floor that gets a station when rooms are not modelled, m²: smaller ones hold
+    /// no tripod and its operator (a stair tread, a sill).
+    pub min_room_floor_m2: f64,
+    /// Farthest a ceiling may be above a floor for the floor to count as covered (a room, not
+    /// a terrace), metres.
+    pub max_ceiling_m: f64,
 }
 
 impl Default for StationOptions {
@@ -37,6 +43,8 @@ impl Default for StationOptions {
             ring: 8,
             ring_clearance_m: 5.0,
             height_m: 1.5,
+            min_room_floor_m2: 4.0,
+            max_ceiling_m: 20.0,
         }
     }
 }
@@ -116,16 +124,9 @@ pub fn auto_stations(design: &Design, spaces: &[Zone], opts: &StationOptions) ->
     out
 }
 
-/// A floor smaller than this holds no tripod and its operator: a stair tread, a sill, m².
-pub const MIN_ROOM_FLOOR_M2: f64 = 4.0;
-
-/// Farthest a ceiling may be above a floor for the floor to count as covered (a room, not a
-/// terrace), metres.
-const MAX_CEILING_M: f64 = 20.0;
-
 /// One station on each covered floor: every up-facing level design surface of at least
-/// [`MIN_ROOM_FLOOR_M2`] whose plan centre lies on it and has the design above it within
-/// `MAX_CEILING_M` (a roof or the storey above). For designs whose rooms are not modelled.
+/// `opts.min_room_floor_m2` whose plan centre lies on it and has the design above it within
+/// `opts.max_ceiling_m` (a roof or the storey above). For designs whose rooms are not modelled.
 pub fn floor_stations(
     surfaces: &[plumb::design::Surface],
     scene: &super::raycast::Scene,
@@ -133,7 +134,7 @@ pub fn floor_stations(
 ) -> Vec<Station> {
     let mut out: Vec<Station> = Vec::new();
     for s in surfaces {
-        if !plumb::geom::faces_up(&s.frame.normal) || s.area < MIN_ROOM_FLOOR_M2 {
+        if !plumb::geom::faces_up(&s.frame.normal) || s.area < opts.min_room_floor_m2 {
             continue;
         }
         let q = s.frame.to_2d(&s.centroid);
@@ -145,9 +146,12 @@ pub fn floor_stations(
             .cast(
                 &(s.centroid + Vector3::z() * 0.05),
                 &Vector3::z(),
-                MAX_CEILING_M,
+                opts.max_ceiling_m,
             )
             .is_some_and(|h| h.dist > opts.height_m + 0.3);
+        // The ray starts just above the floor so that the floor itself is not its hit, and the
+        // ceiling must clear the scanner's head; a station within a metre of another (two
+        // coplanar floor pieces of one room) adds nothing.
         let taken = out.iter().any(|o| (o.position - p).norm() < 1.0);
         if covered && !taken {
             out.push(Station {
