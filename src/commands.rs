@@ -230,3 +230,25 @@ pub fn run_demo(out: &Path, case: u8, progress: &dyn Progress) -> Result<Demo> {
         inputs: vec![files.design, files.zones, files.scan],
     })
 }
+
+/// The `--explain` text of each named surface; an id the report does not have is a usage
+/// error naming it.
+pub fn explain_surfaces(report: &serde_json::Value, ids: &[String]) -> anyhow::Result<String> {
+    let mut out = String::new();
+    for id in ids {
+        match plumb::report::explain::explain(report, id) {
+            Some(t) => out.push_str(&t),
+            None => anyhow::bail!("--explain: no surface '{id}' in the report"),
+        }
+    }
+    Ok(out)
+}
+
+/// `plumb explain`: the `--explain` text of surfaces from a saved report.
+pub fn explain_report(report: &Path, ids: &[String]) -> anyhow::Result<String> {
+    let text = std::fs::read_to_string(report)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", report.display()))?;
+    let json: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| anyhow::anyhow!("{}: not a plumb report: {e}", report.display()))?;
+    explain_surfaces(&json, ids)
+}

@@ -64,12 +64,25 @@ enum Cmd {
         /// scan covers. The rest is still measured and listed, outside the verdict.
         #[arg(long, value_delimiter = ',')]
         scope: Vec<String>,
+        /// Print the evidence behind these surfaces' verdicts (surface ids as in report.json,
+        /// comma-separated or repeated): which plane or edge placed each end, where, how sure.
+        #[arg(long, value_delimiter = ',')]
+        explain: Vec<String>,
         /// Hide the progress bars.
         #[arg(long)]
         no_progress: bool,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+    },
+    /// Print the evidence behind surfaces' verdicts from a saved report.json.
+    Explain {
+        /// A report written by `plumb check`.
+        #[arg(long)]
+        report: PathBuf,
+        /// Surface ids, as in the report.
+        #[arg(required = true)]
+        surfaces: Vec<String>,
     },
     /// Print the design's visible surfaces (or a group-less mesh's coplanar regions).
     Surfaces {
@@ -220,6 +233,7 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             voxel,
             scan_in_design_frame,
             scope,
+            explain,
             no_progress,
             threads,
         } => {
@@ -240,7 +254,12 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             drop(bars);
             warn_skipped(&opts.design, &outcome.skipped);
             print_summary(&outcome, &out);
+            print_explanations(&outcome, &explain)?;
             Ok(exit_code(outcome.report.summary.verdict))
+        }
+        Cmd::Explain { report, surfaces } => {
+            out!("{}", commands::explain_report(&report, &surfaces)?);
+            Ok(0)
         }
         Cmd::Surfaces {
             design,
@@ -293,6 +312,22 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             Ok(0)
         }
     }
+}
+
+/// `check --explain`: the report is written by now, so an id it lacks is worth a warning line,
+/// not the verdict's exit code.
+fn print_explanations(outcome: &check::CheckOutcome, ids: &[String]) -> anyhow::Result<()> {
+    if ids.is_empty() {
+        return Ok(());
+    }
+    let report = serde_json::to_value(&outcome.report)?;
+    for id in ids {
+        match commands::explain_surfaces(&report, std::slice::from_ref(id)) {
+            Ok(t) => out!("{t}"),
+            Err(e) => eprintln!("plumb: warning: {e}"),
+        }
+    }
+    Ok(())
 }
 
 /// `plumb simulate`: scan the design, write the scan and the truth, print what was seen.

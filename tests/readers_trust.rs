@@ -646,6 +646,22 @@ fn laz_layer_sizes_the_chunk_cannot_hold_are_refused() {
 }
 
 #[test]
+fn a_header_size_field_that_lies_does_not_skip_the_laz_checks() {
+    // Found by fuzzing (las target, 2026-12-24): a LAS 1.2 LAZ whose header-size field says 29
+    // bytes. The LAZ checks looked for the laszip VLR at byte 29, found none and let the file
+    // through; the `las` crate reads the VLRs after the 227 header bytes it parsed, where the
+    // chunk table's claims sized a buffer past isize::MAX ("capacity overflow", a panic).
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures/fuzz/corpus/las/regress-laz-header-size.laz");
+    let r = std::panic::catch_unwind(|| read::read_all_points(&p)).expect("no panic");
+    let e = err_of(r);
+    assert!(e.contains("regress-laz-header-size.laz"), "{e}");
+    // Refused by the checks before any decoding, not caught after the decoder's panic.
+    assert!(!e.contains("gave up"), "{e}");
+    assert_refused(&p, "regress-laz-header-size.laz");
+}
+
+#[test]
 fn laz_chunk_table_sums_that_overflow_are_errors_not_panics() {
     // Found by fuzzing (las target): a chunk table whose byte counts sum past u64::MAX. The LAZ
     // crate's sum overflows, which panics in debug builds (as tests run) and wraps in release.

@@ -183,6 +183,59 @@ fn rules_toml_round_trips_to_the_same_report() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("nope-pack"));
 }
 
+#[test]
+fn explain_names_what_placed_each_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let files = small_case(dir.path(), 0);
+    let out = dir.path().join("a");
+    assert!(check(&files, &out, "greek-nok").status.success());
+    let report = out.join("report.json");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let ok = v["surfaces"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["status"] == "ok")
+        .expect("an ok surface");
+    let id = ok["id"].as_str().unwrap();
+    // Every measured surface records the evidence of its four ends.
+    assert_eq!(ok["end_evidence"].as_array().map(Vec::len), Some(2), "{ok}");
+    let saved = plumb()
+        .args(["explain", "--report"])
+        .arg(&report)
+        .arg(id)
+        .output()
+        .unwrap();
+    assert!(saved.status.success());
+    let text = String::from_utf8(saved.stdout).unwrap();
+    assert!(text.starts_with(&format!("surface {id} ")), "{text}");
+    for end in ["u_min:", "u_max:", "v_min:", "v_max:"] {
+        assert!(text.contains(end), "{text}");
+    }
+    // `check --explain` prints the same after its summary.
+    let live = plumb()
+        .args(["check", "--no-progress", "--explain", id, "--design"])
+        .arg(&files.design)
+        .arg("--zones")
+        .arg(&files.zones)
+        .arg("--scan")
+        .arg(&files.scan)
+        .arg("--out")
+        .arg(dir.path().join("b"))
+        .output()
+        .unwrap();
+    assert!(String::from_utf8(live.stdout).unwrap().ends_with(&text));
+    let missing = plumb()
+        .args(["explain", "--report"])
+        .arg(&report)
+        .arg("no-such:0")
+        .output()
+        .unwrap();
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("no-such:0"));
+}
+
 fn tool(name: &str) -> bool {
     std::process::Command::new("sh")
         .args(["-c", &format!("command -v {name}")])

@@ -275,6 +275,9 @@ fn judge_surfaces(
                 mopts.min_coverage,
             );
             let mut r = report::surface_report(&design.design, s, &ev, j);
+            r.end_evidence = ev
+                .measured
+                .map(|m| report::end_reports(m, &design.surfaces));
             r.in_scope = opts.scope.contains(surface_names(&design.design, s));
             r
         })

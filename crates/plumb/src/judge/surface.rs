@@ -183,6 +183,7 @@ mod tests {
             built,
             uncertainty: [0.005, 0.005],
             ends: [[EndSource::Edge; 2]; 2],
+            evidence: Default::default(),
         }
     }
 

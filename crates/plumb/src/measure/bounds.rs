@@ -67,3 +67,24 @@ pub(super) fn supports_its_design(
     }
     all > 0 && 2 * near >= all
 }
+
+/// Whether a fitted plane lies on another face of the same element (parallel, its plane within
+/// `tol` of the fit's centroid) rather than on its own: the two sides of a 5 cm sofa arm or a
+/// window sash, seen from stations on both sides, share one footprint, and a fit that took the
+/// far side's points rests on its own polygon all the same. Such a plane says where the sibling
+/// is, not where this face ends its neighbours.
+pub(super) fn on_sibling_plane(
+    j: usize,
+    surfaces: &[Surface],
+    siblings: &[usize],
+    fit: &PlaneFit,
+    tol: f64,
+) -> bool {
+    let s = &surfaces[j];
+    siblings.iter().any(|&k| {
+        let t = &surfaces[k];
+        k != j
+            && t.frame.normal.dot(&s.frame.normal).abs() > 0.9
+            && t.frame.plane().signed_distance(&fit.centroid).abs() <= tol
+    })
+}

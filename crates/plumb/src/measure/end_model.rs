@@ -2,7 +2,7 @@
 //! of each surface, worked out from the design alone before any point is looked at.
 
 use crate::design::Surface;
-use crate::geom::{point_in_ring, segment_distance, Point2, Point3};
+use crate::geom::{point_in_ring, point_in_surface, segment_distance, Point2, Point3};
 
 /// What the design says about one end of one side of a surface.
 #[derive(Debug, Clone, Default)]
@@ -28,10 +28,19 @@ const PLANE_TOL: f64 = 0.003;
 impl EndModel {
     /// Works out, for each surface side end, its end bands, flush seams and bounding surfaces.
     pub fn new(surfaces: &[Surface]) -> Self {
+        Self::with_overlaps(surfaces, true)
+    }
+
+    /// [`EndModel::new`]; `overlaps` also makes an end flush where a coplanar face merely
+    /// lies past it (see [`flush_at`]), which is how a design is drawn, not where an element
+    /// was located: a beam located 25 cm along the facade of a building that grew overlaps
+    /// the slab edge's design corner only because both grew, and the slab edge's points show
+    /// where it ends.
+    fn with_overlaps(surfaces: &[Surface], overlaps: bool) -> Self {
         let ends = surfaces
             .iter()
             .enumerate()
-            .map(|(i, s)| end_infos(i, s, surfaces))
+            .map(|(i, s)| end_infos(i, s, surfaces, overlaps))
             .collect();
         EndModel { ends }
     }
@@ -47,7 +56,7 @@ impl EndModel {
     /// A seam found either way is kept: a seam only ever withholds an end that the points
     /// cannot show.
     pub fn located(design: &[Surface], located: &[Surface]) -> Self {
-        let moved = EndModel::new(located);
+        let moved = EndModel::with_overlaps(located, false);
         if design.len() != located.len() {
             return moved;
         }
@@ -64,7 +73,7 @@ impl EndModel {
 }
 
 #[allow(clippy::needless_range_loop)] // `axis` indexes several per-axis arrays at once.
-fn end_infos(i: usize, s: &Surface, all: &[Surface]) -> [[EndInfo; 2]; 2] {
+fn end_infos(i: usize, s: &Surface, all: &[Surface], overlaps: bool) -> [[EndInfo; 2]; 2] {
     let mut out: [[EndInfo; 2]; 2] = Default::default();
     for axis in 0..2 {
         let other = 1 - axis;
@@ -111,7 +120,7 @@ fn end_infos(i: usize, s: &Surface, all: &[Surface]) -> [[EndInfo; 2]; 2] {
                 }
                 if tn.dot(&s.frame.normal) > 0.999 && (tp.signed_distance(&p0)).abs() < PLANE_TOL {
                     // Coplanar, same side: a seam if t's polygon reaches the end line.
-                    if flush_at(s, t, axis, design) {
+                    if flush_at(s, t, axis, design, overlaps) {
                         end.flush = true;
                         seam_elements.push(t.element);
                     }
@@ -182,8 +191,30 @@ fn segment_near_surface(p0: &Point3<f64>, p1: &Point3<f64>, t: &Surface, d: f64)
     (0..outer.len()).any(|k| seg_seg_dist(&q0, &q1, &outer[k], &outer[(k + 1) % outer.len()]) <= d)
 }
 
-/// True when coplanar surface `t` touches `s`'s end line `axis = design` from beyond it.
-fn flush_at(s: &Surface, t: &Surface, axis: usize, design: f64) -> bool {
+/// True when coplanar surface `t` continues `s` past its end line `axis = design`: its outline
+/// touches the line from beyond, or `t` lies just beyond the line anywhere along it (a rafter's
+/// underside drawn inside the soffit it is set into: no scan tells the two apart there).
+fn flush_at(s: &Surface, t: &Surface, axis: usize, design: f64, overlaps: bool) -> bool {
+    outline_flush_at(s, t, axis, design) || (overlaps && continues_past(s, t, axis, design))
+}
+
+/// Whether some of the points just past the end line, along its length, lie on `t`.
+fn continues_past(s: &Surface, t: &Surface, axis: usize, design: f64) -> bool {
+    let [lo, hi] = s.extent[1 - axis];
+    let outward = if design >= 0.5 * (s.extent[axis][0] + s.extent[axis][1]) {
+        1.0
+    } else {
+        -1.0
+    };
+    let at = design + outward * 2.0 * PLANE_TOL;
+    [0.1, 0.3, 0.5, 0.7, 0.9].iter().any(|f| {
+        let q = s.frame.to_3d(&axis_point(axis, at, lo + f * (hi - lo)));
+        point_in_surface(&t.rings, &t.frame.to_2d(&q))
+    })
+}
+
+/// True when the outline of coplanar surface `t` touches the end line from beyond.
+fn outline_flush_at(s: &Surface, t: &Surface, axis: usize, design: f64) -> bool {
     let Some(outer) = t.rings.first() else {
         return false;
     };

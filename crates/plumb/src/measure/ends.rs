@@ -4,7 +4,7 @@
 use super::bounds::Bounds;
 use super::edges::{observed_edge, stops_at};
 use super::end_model::{axis_point, EndInfo};
-use super::{EndSource, MeasureOptions};
+use super::{EndEvidence, EndSource, MeasureOptions};
 use crate::cloud::PointCloud;
 use crate::design::Surface;
 use crate::fit::PlaneFit;
@@ -46,6 +46,7 @@ pub(super) struct Ends {
     pub(super) built: [Option<f64>; 2],
     pub(super) unc: [f64; 2],
     pub(super) ends: [[EndSource; 2]; 2],
+    pub(super) evidence: [[EndEvidence; 2]; 2],
 }
 
 impl Ends {
@@ -87,9 +88,12 @@ impl EndContext<'_> {
     /// occlusion a wall's hidden inner face may be matched to a few points near its design
     /// plane far from the window it bounds, while the wall was built 6 cm off.
     fn seen_near(&self, j: usize, line: &[Point3<f64>; 2]) -> bool {
-        if self.bounds.well_seen.get(j).copied().unwrap_or(false) {
-            return true;
-        }
+        self.bounds.well_seen.get(j).copied().unwrap_or(false) || self.seen_at(j, line)
+    }
+
+    /// Whether [`BOUND_POINTS`] of bounding surface `j`'s points lie on its built plane within
+    /// [`BOUND_REACH`] of the end line: the face is observed standing at this end.
+    fn seen_at(&self, j: usize, line: &[Point3<f64>; 2]) -> bool {
         let (Some(Some(fit)), Some(idx)) = (self.bounds.fits.get(j), self.assigned.get(j)) else {
             return false;
         };
@@ -136,6 +140,7 @@ impl EndContext<'_> {
             built: [None; 2],
             unc: [0.0; 2],
             ends: [[EndSource::Unobserved; 2]; 2],
+            evidence: [[EndEvidence::default(); 2]; 2],
         };
         for axis in 0..2 {
             let other = 1 - axis;
@@ -159,46 +164,27 @@ impl EndContext<'_> {
                     self.bounds.fits,
                     &seen_near,
                 );
-                // An edge found where the design has a crease stops short of the crease
-                // itself by anything up to the blended band: that one-sided gap is part of
-                // the end's uncertainty (a rectangular distribution over it).
-                let crease_gap = CREASE_GAP_SPACINGS * opts.spacing / 3f64.sqrt();
-                // Positive: the observed edge lies beyond (outward of) the other position.
-                let beyond = |x: f64, of: f64| sign * (x - of);
-                let pick = match (edge, bound, info.flush) {
-                    (_, Some(b), true) => Some((b, EndSource::BoundingPlane)),
-                    (_, None, true) => None,
-                    // Points running past the bounding plane: the design's neighbour is not
-                    // where this face ends any more (a moved partition); the points are the
-                    // evidence.
-                    // Unless the points stop at it and resume farther out: those lie beyond
-                    // the body of a neighbour that stands there (a strip's window reaching
-                    // through a column moved onto it picks up the next bay's strip).
-                    (Some(x), Some(b), false)
-                        if beyond(x.0, b.0) > opts.agree_tol
-                            && !stops_at(pts2, axis, e == 1, &bands, b.0, opts.spacing) =>
-                    {
-                        Some(((x.0, x.1.hypot(crease_gap)), EndSource::Edge))
-                    }
-                    // Short of it or agreeing: the face runs to its neighbour, the rest is shadow.
-                    (_, Some(b), false) => Some((b, EndSource::BoundingPlane)),
-                    // Points stopping short of a free end prove nothing: the rest may lie in a
-                    // scan shadow — behind furniture, or seen by no station, where no occluder
-                    // was scanned at all. Only an edge at or beyond the design end is observed.
-                    // An end the design closes with a perpendicular face is a crease, and
-                    // crease points are left out above: the points stop up to a spacing or
-                    // two short of it. Without that face's plane only points reaching the
-                    // design end show where it is.
-                    (Some(x), None, false) if !info.bounding.is_empty() => {
-                        let short = -beyond(x.0, info.design) > 0.5 * opts.spacing;
-                        (!short).then_some(((x.0, x.1.hypot(crease_gap)), EndSource::Edge))
-                    }
-                    (Some(x), None, false) => {
-                        let short = -beyond(x.0, info.design) > opts.agree_tol;
-                        (!short).then_some((x, EndSource::Edge))
-                    }
-                    (None, None, false) => None,
+                out.evidence[axis][e] = EndEvidence {
+                    source: EndSource::Unobserved,
+                    design_m: info.design,
+                    at_m: None,
+                    sigma_m: None,
+                    edge_m: edge.map(|x| x.0),
+                    bounded_by: bound.map(|b| b.2),
+                    bounding_m: bound.map(|b| b.0),
+                    bands: bands.len(),
+                    flush: info.flush,
                 };
+                let found = Found {
+                    axis,
+                    is_max: e == 1,
+                    edge,
+                    bound: bound.map(|b| (b.0, b.1)),
+                    // A neighbour observed standing at this end: no face runs on through it.
+                    stands_here: bound.is_some_and(|b| self.seen_at(b.2, &line)),
+                    bands: &bands,
+                };
+                let pick = self.choose(info, &found, pts2);
                 if let Some(((p, sg), src)) = pick {
                     out.pos[axis][e] = Some(p);
                     // Plus a systematic part: every end sits on voxel centroids, which near a
@@ -207,6 +193,8 @@ impl EndContext<'_> {
                     let systematic = opts.spacing / 6.0;
                     sig[e] = sg.max(self.sigma_pt / 4.0).hypot(systematic);
                     out.ends[axis][e] = src;
+                    let ev = &mut out.evidence[axis][e];
+                    (ev.source, ev.at_m, ev.sigma_m) = (src, Some(p), Some(sig[e]));
                 }
             }
             if let [Some(p0), Some(p1)] = out.pos[axis] {
@@ -216,9 +204,86 @@ impl EndContext<'_> {
         }
         out
     }
+
+    /// Which of the edge and the bounding plane places one end, if either does.
+    fn choose(
+        &self,
+        info: &EndInfo,
+        found: &Found<'_>,
+        pts2: &[Point2<f64>],
+    ) -> Option<((f64, f64), EndSource)> {
+        let opts = self.opts;
+        let Found {
+            axis,
+            is_max,
+            edge,
+            bound,
+            stands_here,
+            bands,
+        } = *found;
+        let sign = if is_max { 1.0 } else { -1.0 };
+        // An edge found where the design has a crease stops short of the crease
+        // itself by anything up to the blended band: that one-sided gap is part of
+        // the end's uncertainty (a rectangular distribution over it).
+        let crease_gap = CREASE_GAP_SPACINGS * opts.spacing / 3f64.sqrt();
+        // Positive: the observed edge lies beyond (outward of) the other position.
+        let beyond = |x: f64, of: f64| sign * (x - of);
+        match (edge, bound, info.flush) {
+            (_, Some(b), true) => Some((b, EndSource::BoundingPlane)),
+            (_, None, true) => None,
+            // Points running past the bounding plane: the design's neighbour is not
+            // where this face ends any more (a moved partition); the points are the
+            // evidence. Not where the neighbour is seen standing at the end line: the
+            // points past it belong to another face in about this plane (a window
+            // frame's side beyond a reveal).
+            // Unless the points stop at it and resume farther out: those lie beyond
+            // the body of a neighbour that stands there (a strip's window reaching
+            // through a column moved onto it picks up the next bay's strip).
+            (Some(x), Some(b), false)
+                if !stands_here
+                    && beyond(x.0, b.0) > opts.agree_tol
+                    && !stops_at(pts2, axis, is_max, bands, b.0, opts.spacing) =>
+            {
+                Some(((x.0, x.1.hypot(crease_gap)), EndSource::Edge))
+            }
+            // Short of it or agreeing: the face runs to its neighbour, the rest is shadow.
+            (_, Some(b), false) => Some((b, EndSource::BoundingPlane)),
+            // Points stopping short of a free end prove nothing: the rest may lie in a
+            // scan shadow — behind furniture, or seen by no station, where no occluder
+            // was scanned at all. Only an edge at or beyond the design end is observed.
+            // An end the design closes with a perpendicular face is a crease, and
+            // crease points are left out above: the points stop up to a spacing or
+            // two short of it. Without that face's plane only points reaching the
+            // design end show where it is.
+            (Some(x), None, false) if !info.bounding.is_empty() => {
+                let short = -beyond(x.0, info.design) > 0.5 * opts.spacing;
+                (!short).then_some(((x.0, x.1.hypot(crease_gap)), EndSource::Edge))
+            }
+            (Some(x), None, false) => {
+                let short = -beyond(x.0, info.design) > opts.agree_tol;
+                (!short).then_some((x, EndSource::Edge))
+            }
+            (None, None, false) => None,
+        }
+    }
 }
 
-/// The end position from the built plane of an observed bounding surface, at mid-side.
+/// What was found at one end of one side, before choosing between the edge and the plane.
+#[derive(Clone, Copy)]
+struct Found<'b> {
+    axis: usize,
+    is_max: bool,
+    /// The observed edge and its σ.
+    edge: Option<(f64, f64)>,
+    /// The bounding plane's position and its σ.
+    bound: Option<(f64, f64)>,
+    /// The bounding surface is observed standing at the end line.
+    stands_here: bool,
+    bands: &'b [(f64, f64)],
+}
+
+/// The end position from the built plane of an observed bounding surface, at mid-side: the
+/// position, its standard uncertainty and the bounding surface's index.
 fn bounding_position(
     s: &Surface,
     frame: &crate::geom::PlaneFrame,
@@ -227,7 +292,7 @@ fn bounding_position(
     surfaces: &[Surface],
     fits: &[Option<PlaneFit>],
     seen_near: &dyn Fn(usize) -> bool,
-) -> Option<(f64, f64)> {
+) -> Option<(f64, f64, usize)> {
     let other = 1 - axis;
     let mid = 0.5 * (s.extent[other][0] + s.extent[other][1]);
     let dir = if axis == 0 { frame.u } else { frame.v };
@@ -251,5 +316,5 @@ fn bounding_position(
     }
     let x = (plane.offset - plane.normal.dot(&base.coords)) / den;
     let sigma = (f.rms / (f.inliers as f64).sqrt()).max(0.5e-3);
-    Some((x, sigma))
+    Some((x, sigma, j))
 }

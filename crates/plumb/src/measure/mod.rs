@@ -26,7 +26,7 @@ use crate::design::Surface;
 pub use crate::fit::{fit_plane, fixed_normal_fit, PlaneFit};
 pub use crate::geom::{point_in_ring, point_in_surface};
 use crate::geom::{Plane, Point2, Point3, UnitVector3};
-use bounds::{supports_its_design, well_seen, Bounds};
+use bounds::{on_sibling_plane, supports_its_design, well_seen, Bounds};
 use coverage::{coverage, near_patches};
 pub use end_model::{ring_extreme_in_band, EndModel};
 use ends::{Affine1, EndContext, Ends};
@@ -72,7 +72,7 @@ impl Default for MeasureOptions {
 }
 
 /// How an end of a side was located.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EndSource {
     /// From the points: an observed edge.
@@ -80,7 +80,33 @@ pub enum EndSource {
     /// From the built plane of the bounding design surface.
     BoundingPlane,
     /// Not observed (scan shadow, or a flush seam whose bounding surface was not seen).
+    #[default]
     Unobserved,
+}
+
+/// The evidence for one end of one side, as `plumb check --explain` prints it. Positions are
+/// along the side's axis in the surface's built frame (the design frame moved onto the built
+/// plane), so that they compare with `design_m` directly.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct EndEvidence {
+    /// How the end was located in the end.
+    pub source: EndSource,
+    /// Design position of the end, metres.
+    pub design_m: f64,
+    /// The position taken, metres; `None` when unobserved.
+    pub at_m: Option<f64>,
+    /// Its standard uncertainty (k = 1), metres.
+    pub sigma_m: Option<f64>,
+    /// Where the points stop (the observed edge), when they show one.
+    pub edge_m: Option<f64>,
+    /// The bounding surface whose built plane was usable here (index into the surfaces).
+    pub bounded_by: Option<usize>,
+    /// Where that plane puts the end, metres.
+    pub bounding_m: Option<f64>,
+    /// End bands the edge was looked for in.
+    pub bands: usize,
+    /// The surface continues flush into a coplanar face here (the seam cannot be seen).
+    pub flush: bool,
 }
 
 /// The measurement of one matched design surface.
@@ -102,6 +128,8 @@ pub struct Measurement {
     pub uncertainty: [f64; 2],
     /// How each end was found: `[[u_min, u_max], [v_min, v_max]]`.
     pub ends: [[EndSource; 2]; 2],
+    /// The evidence behind each end, same layout as `ends`.
+    pub evidence: [[EndEvidence; 2]; 2],
 }
 
 /// Per-surface plane fits (first pass: bounding planes need every surface's built plane).
@@ -155,11 +183,17 @@ pub fn measure_located(
 ) -> Vec<Option<Measurement>> {
     let model = EndModel::located(design, surfaces);
     let fits = fit_planes(surfaces, cloud, assigned, opts);
+    let mut by_element: std::collections::HashMap<usize, Vec<usize>> = Default::default();
+    for (j, s) in surfaces.iter().enumerate() {
+        by_element.entry(s.element).or_default().push(j);
+    }
     let bounds: Vec<Option<PlaneFit>> = (0..surfaces.len())
         .map(|j| {
+            let siblings = by_element.get(&surfaces[j].element).map_or(&[][..], |v| v);
             fits[j].filter(|f| {
                 centroid_offset(&surfaces[j], f).abs() <= opts.agree_tol
-                    || supports_its_design(&surfaces[j], f, cloud, &assigned[j])
+                    || (supports_its_design(&surfaces[j], f, cloud, &assigned[j])
+                        && !on_sibling_plane(j, surfaces, siblings, f, opts.agree_tol))
             })
         })
         .collect();
@@ -253,7 +287,11 @@ fn measure_one(
         .collect();
     let coverage = coverage(s, &design_pts, opts.spacing);
     let Ends {
-        built, unc, ends, ..
+        built,
+        unc,
+        ends,
+        evidence,
+        ..
     } = second;
     Some(Measurement {
         plane: fit.plane,
@@ -264,6 +302,7 @@ fn measure_one(
         built,
         uncertainty: unc,
         ends,
+        evidence,
     })
 }
 

@@ -485,3 +485,72 @@ fn an_edge_at_the_search_window_is_not_an_edge() {
     let w = m[0].as_ref().unwrap();
     assert_eq!(w.built, [None, None], "{:?} {:?}", w.built, w.ends);
 }
+
+#[test]
+fn a_face_drawn_inside_a_coplanar_face_has_no_observable_ends() {
+    // A rafter's 8 cm underside drawn inside the soffit it is set into (AC20-FZK-Haus): the
+    // points on either side of its edges are the soffit's, so no edge of them is the rafter's.
+    let o = Point3::new(0.0, 0.0, 3.0);
+    let n = -Vector3::z();
+    let rafter = rect("r:0", o, n, [0.0, 0.08], [0.0, 5.0]);
+    let mut soffit = rect("d:0", o, n, [-2.0, 3.0], [-0.5, 5.5]);
+    soffit.element = 1;
+    let ends = &EndModel::new(&[rafter.clone(), soffit]).ends[0];
+    assert!(ends[0][0].flush && ends[0][1].flush, "{ends:?}");
+    assert!(ends[1][0].flush && ends[1][1].flush, "{ends:?}");
+    // A coplanar face that stops 30 cm short of an end leaves that end observable.
+    let mut beside = rect("d:1", o, n, [0.38, 3.0], [0.0, 5.0]);
+    beside.element = 1;
+    let ends = &EndModel::new(&[rafter, beside]).ends[0];
+    assert!(!ends[0][1].flush && !ends[1][0].flush, "{ends:?}");
+}
+
+#[test]
+fn a_fit_on_its_siblings_plane_is_the_sibling() {
+    // The two sides of a 5 cm sofa arm share one footprint; a fit of the near side that took
+    // the far side's points lies on the far side's design plane.
+    let near = rect(
+        "a:0",
+        Point3::origin(),
+        -Vector3::x(),
+        [0.0, 0.6],
+        [0.0, 0.6],
+    );
+    let far = rect(
+        "a:1",
+        Point3::new(0.05, 0.0, 0.0),
+        Vector3::x(),
+        [0.0, 0.6],
+        [0.0, 0.6],
+    );
+    let surfaces = [near, far];
+    let fit_at = |x: f64| PlaneFit {
+        plane: Plane::from_point_normal(&Point3::new(x, 0.3, 0.3), -Vector3::x_axis()),
+        centroid: Point3::new(x, 0.3, 0.3),
+        rms: 0.002,
+        inliers: 500,
+    };
+    let sib = [0, 1];
+    assert!(super::bounds::on_sibling_plane(
+        0,
+        &surfaces,
+        &sib,
+        &fit_at(0.049),
+        0.03
+    ));
+    assert!(!super::bounds::on_sibling_plane(
+        0,
+        &surfaces,
+        &sib,
+        &fit_at(0.004),
+        0.03
+    ));
+    // Another element's face there is no sibling.
+    assert!(!super::bounds::on_sibling_plane(
+        0,
+        &surfaces,
+        &[0],
+        &fit_at(0.049),
+        0.03
+    ));
+}

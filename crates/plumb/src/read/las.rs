@@ -78,10 +78,10 @@ pub fn open_las_input(input: Input) -> Result<LasPoints> {
     let consumed = counted.n;
     let (head, mut file) = counted.inner.into_inner();
     let offset = u64::from(raw.offset_to_point_data);
-    let vlrs = (
-        u64::from(raw.header_size),
-        raw.number_of_variable_length_records,
-    );
+    // The VLRs start where the header's fields end, as the `las` crate reads them, whatever
+    // the header's own size field claims (a corrupt one would point the LAZ checks at
+    // anything but the laszip VLR the decoder then uses).
+    let vlrs = (counted.n, raw.number_of_variable_length_records);
     let evlr = raw
         .evlr
         .filter(|e| e.number_of_evlrs > 0)

@@ -4,6 +4,7 @@
 pub mod bcf;
 pub mod csv;
 pub mod deviations;
+pub mod explain;
 pub mod html;
 pub mod json;
 pub mod zip;
@@ -137,6 +138,10 @@ pub struct SurfaceReport {
     /// Extension: how each end was found, `[[u_min, u_max], [v_min, v_max]]`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ends: Option<[[crate::measure::EndSource; 2]; 2]>,
+    /// Extension: the evidence behind each end, `[[u_min, u_max], [v_min, v_max]]`: what
+    /// `plumb check --explain` prints.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub end_evidence: Option<[[EndReport; 2]; 2]>,
     /// Extension: the element was found built this far from its design position (design
     /// frame, metres) and was measured there; absent when it stands where designed.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -159,6 +164,56 @@ pub struct SurfaceReport {
     /// (it is still measured and listed); absent when it is in scope.
     #[serde(skip_serializing_if = "is_true")]
     pub in_scope: bool,
+}
+
+/// The evidence for one end of a side (see [`crate::measure::EndEvidence`]), positions along
+/// the side's axis in the surface's own frame, metres.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EndReport {
+    /// How the end was located.
+    pub source: crate::measure::EndSource,
+    /// Design position.
+    pub design_m: f64,
+    /// The position taken; absent when unobserved.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub built_m: Option<f64>,
+    /// Its standard uncertainty (k = 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sigma_m: Option<f64>,
+    /// Where the points stop, when they show an edge.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub edge_m: Option<f64>,
+    /// The surface whose built plane bounds the end, when one was usable.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bounded_by: Option<String>,
+    /// Where that plane puts the end.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bounding_m: Option<f64>,
+    /// End bands the edge was looked for in.
+    pub bands: usize,
+    /// The surface runs on flush into a coplanar face here: no edge can show the seam.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub flush: bool,
+}
+
+/// The end reports of a measurement, naming bounding surfaces by their ids.
+pub fn end_reports(m: &crate::measure::Measurement, surfaces: &[Surface]) -> [[EndReport; 2]; 2] {
+    m.evidence.map(|axis| {
+        axis.map(|e| EndReport {
+            source: e.source,
+            design_m: r6(e.design_m),
+            built_m: e.at_m.map(r6),
+            sigma_m: e.sigma_m.map(r6),
+            edge_m: e.edge_m.map(r6),
+            bounded_by: e
+                .bounded_by
+                .and_then(|j| surfaces.get(j))
+                .map(|t| t.id.clone()),
+            bounding_m: e.bounding_m.map(r6),
+            bands: e.bands,
+            flush: e.flush,
+        })
+    })
 }
 
 fn is_true(b: &bool) -> bool {
@@ -407,6 +462,7 @@ pub fn design_surface_report(design: &Design, s: &Surface) -> SurfaceReport {
         foul: None,
         uncertainty_m: None,
         ends: None,
+        end_evidence: None,
         element_shift_m: None,
         side_kinds: None,
         limits_m: None,
