@@ -15,6 +15,10 @@ pub(super) struct EndInfo {
     pub(super) flush: bool,
     /// Surfaces whose planes bound this end.
     pub(super) bounding: Vec<usize>,
+    /// The polygon reaches this end at a vertex, not along an edge (a spiral stair's tread, a
+    /// gable's apex): the points thin out towards a corner, and their extreme falls short of
+    /// it by an amount set by the corner's angle, so no edge of them places the end.
+    pub(super) corner: bool,
 }
 
 /// Precomputed design-side geometry of every end of every surface.
@@ -24,6 +28,24 @@ pub struct EndModel {
 }
 
 const PLANE_TOL: f64 = 0.003;
+/// A polygon edge lies on an end line when both its vertices are this close to it, metres: the
+/// end bands' own tolerance.
+const END_LINE_TOL: f64 = 0.01;
+
+/// Length of the outer ring's edges that lie along the end line `axis = design`, metres.
+fn edge_length_on_line(s: &Surface, axis: usize, design: f64) -> f64 {
+    let Some(ring) = s.rings.first() else {
+        return 0.0;
+    };
+    let other = 1 - axis;
+    (0..ring.len())
+        .map(|k| (ring[k], ring[(k + 1) % ring.len()]))
+        .filter(|(a, b)| {
+            (a[axis] - design).abs() < END_LINE_TOL && (b[axis] - design).abs() < END_LINE_TOL
+        })
+        .map(|(a, b)| (b[other] - a[other]).abs())
+        .sum()
+}
 
 impl EndModel {
     /// Works out, for each surface side end, its end bands, flush seams and bounding surfaces.
@@ -95,9 +117,10 @@ fn end_infos(i: usize, s: &Surface, all: &[Surface], overlaps: bool) -> [[EndInf
                 .copied()
                 .filter(|&(a, b)| {
                     ring_extreme_in_band(&s.rings[..1.min(s.rings.len())], axis, a, b, is_max)
-                        .is_some_and(|x| (x - design).abs() < 0.01)
+                        .is_some_and(|x| (x - design).abs() < END_LINE_TOL)
                 })
                 .collect();
+            end.corner = edge_length_on_line(s, axis, design) < END_LINE_TOL;
             let p0 = s.frame.to_3d(&axis_point(axis, design, lo));
             let p1 = s.frame.to_3d(&axis_point(axis, design, hi));
             let dir = if axis == 0 { s.frame.u } else { s.frame.v };

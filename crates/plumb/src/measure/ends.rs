@@ -255,6 +255,8 @@ impl EndContext<'_> {
             // crease points are left out above: the points stop up to a spacing or
             // two short of it. Without that face's plane only points reaching the
             // design end show where it is.
+            // The points' extreme at a vertex is no edge (see `EndInfo::corner`).
+            (Some(_), None, false) if info.corner => None,
             (Some(x), None, false) if !info.bounding.is_empty() => {
                 let short = -beyond(x.0, info.design) > 0.5 * opts.spacing;
                 (!short).then_some(((x.0, x.1.hypot(crease_gap)), EndSource::Edge))

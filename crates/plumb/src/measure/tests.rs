@@ -554,3 +554,30 @@ fn a_fit_on_its_siblings_plane_is_the_sibling() {
         0.03
     ));
 }
+
+#[test]
+fn a_polygon_meeting_its_end_at_a_vertex_has_a_corner_end() {
+    // A gable: the base is an edge, the apex a vertex; the two sloping sides reach the u ends
+    // at the base corners only.
+    let mut gable = rect(
+        "g:0",
+        Point3::origin(),
+        -Vector3::y(),
+        [0.0, 4.0],
+        [0.0, 2.0],
+    );
+    gable.rings = vec![ring(&[[0.0, 0.0], [4.0, 0.0], [2.0, 2.0]])];
+    let ends = &EndModel::new(&[gable]).ends[0];
+    assert!(!ends[1][0].corner, "the base is an edge");
+    assert!(ends[1][1].corner, "the apex is a vertex");
+    assert!(ends[0][0].corner && ends[0][1].corner);
+    let wall = rect(
+        "w:0",
+        Point3::origin(),
+        -Vector3::y(),
+        [0.0, 4.0],
+        [0.0, 2.0],
+    );
+    let ends = &EndModel::new(&[wall]).ends[0];
+    assert!(ends.iter().flatten().all(|e| !e.corner));
+}
