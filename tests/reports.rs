@@ -23,8 +23,15 @@ fn small_case(dir: &Path, k: u8) -> CaseFiles {
 }
 
 fn check(files: &CaseFiles, out: &Path, rules: &str) -> std::process::Output {
+    check_with(files, out, &["--rules", rules])
+}
+
+/// `plumb check` of the case with extra arguments.
+fn check_with(files: &CaseFiles, out: &Path, extra: &[&str]) -> std::process::Output {
     plumb()
-        .args(["check", "--no-progress", "--rules", rules, "--design"])
+        .args(["check", "--no-progress"])
+        .args(extra)
+        .arg("--design")
         .arg(&files.design)
         .arg("--zones")
         .arg(&files.zones)
@@ -214,17 +221,7 @@ fn explain_names_what_placed_each_end() {
         assert!(text.contains(end), "{text}");
     }
     // `check --explain` prints the same after its summary.
-    let live = plumb()
-        .args(["check", "--no-progress", "--explain", id, "--design"])
-        .arg(&files.design)
-        .arg("--zones")
-        .arg(&files.zones)
-        .arg("--scan")
-        .arg(&files.scan)
-        .arg("--out")
-        .arg(dir.path().join("b"))
-        .output()
-        .unwrap();
+    let live = check_with(&files, &dir.path().join("b"), &["--explain", id]);
     assert!(String::from_utf8(live.stdout).unwrap().ends_with(&text));
     let missing = plumb()
         .args(["explain", "--report"])

@@ -182,8 +182,10 @@ mod tests {
             coverage,
             built,
             uncertainty: [0.005, 0.005],
-            ends: [[EndSource::Edge; 2]; 2],
-            evidence: Default::default(),
+            evidence: [[crate::measure::EndEvidence {
+                source: EndSource::Edge,
+                ..Default::default()
+            }; 2]; 2],
         }
     }
 

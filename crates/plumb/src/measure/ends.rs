@@ -42,10 +42,9 @@ impl Affine1 {
 /// The ends of both sides of one surface as found.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Ends {
-    pos: [[Option<f64>; 2]; 2],
     pub(super) built: [Option<f64>; 2],
     pub(super) unc: [f64; 2],
-    pub(super) ends: [[EndSource; 2]; 2],
+    /// Each end's evidence, its position (`at_m`) and how it was found included.
     pub(super) evidence: [[EndEvidence; 2]; 2],
 }
 
@@ -53,7 +52,7 @@ impl Ends {
     /// The design→built map along `axis`: both ends found gives the full map, one end a shift.
     pub(super) fn affine(&self, axis: usize, info: &[EndInfo; 2]) -> Affine1 {
         let [d0, d1] = [info[0].design, info[1].design];
-        match self.pos[axis] {
+        match self.evidence[axis].map(|e| e.at_m) {
             [Some(b0), Some(b1)] if (d1 - d0).abs() > 1e-9 => {
                 let b = (b1 - b0) / (d1 - d0);
                 if b > 0.2 {
@@ -136,10 +135,8 @@ impl EndContext<'_> {
     ) -> Ends {
         let (s, opts) = (self.s, self.opts);
         let mut out = Ends {
-            pos: [[None; 2]; 2],
             built: [None; 2],
             unc: [0.0; 2],
-            ends: [[EndSource::Unobserved; 2]; 2],
             evidence: [[EndEvidence::default(); 2]; 2],
         };
         for axis in 0..2 {
@@ -186,18 +183,16 @@ impl EndContext<'_> {
                 };
                 let pick = self.choose(info, &found, pts2);
                 if let Some(((p, sg), src)) = pick {
-                    out.pos[axis][e] = Some(p);
                     // Plus a systematic part: every end sits on voxel centroids, which near a
                     // crease blend the two faces; a sixth of the spacing per end (3 mm at 2 cm)
                     // is what the generated cases show beside the statistical part.
                     let systematic = opts.spacing / 6.0;
                     sig[e] = sg.max(self.sigma_pt / 4.0).hypot(systematic);
-                    out.ends[axis][e] = src;
                     let ev = &mut out.evidence[axis][e];
                     (ev.source, ev.at_m, ev.sigma_m) = (src, Some(p), Some(sig[e]));
                 }
             }
-            if let [Some(p0), Some(p1)] = out.pos[axis] {
+            if let [Some(p0), Some(p1)] = out.evidence[axis].map(|e| e.at_m) {
                 out.built[axis] = Some(p1 - p0);
                 out.unc[axis] = 2.0 * (sig[0] * sig[0] + sig[1] * sig[1]).sqrt();
             }

@@ -126,10 +126,15 @@ pub struct Measurement {
     pub built: [Option<f64>; 2],
     /// Expanded uncertainty (k = 2) of each side's built length, metres.
     pub uncertainty: [f64; 2],
-    /// How each end was found: `[[u_min, u_max], [v_min, v_max]]`.
-    pub ends: [[EndSource; 2]; 2],
-    /// The evidence behind each end, same layout as `ends`.
+    /// The evidence behind each end: `[[u_min, u_max], [v_min, v_max]]`.
     pub evidence: [[EndEvidence; 2]; 2],
+}
+
+impl Measurement {
+    /// How each end was found, laid out like `evidence`.
+    pub fn ends(&self) -> [[EndSource; 2]; 2] {
+        self.evidence.map(|axis| axis.map(|e| e.source))
+    }
 }
 
 /// Per-surface plane fits (first pass: bounding planes need every surface's built plane).
@@ -289,9 +294,7 @@ fn measure_one(
     let Ends {
         built,
         unc,
-        ends,
         evidence,
-        ..
     } = second;
     Some(Measurement {
         plane: fit.plane,
@@ -301,7 +304,6 @@ fn measure_one(
         coverage,
         built,
         uncertainty: unc,
-        ends,
         evidence,
     })
 }

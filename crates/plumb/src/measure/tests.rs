@@ -264,15 +264,15 @@ fn wall_length_and_height_from_edges_and_planes() {
     assert!(
         (l.unwrap() - 4.06).abs() < 0.005,
         "length {l:?} ends {:?}",
-        w.ends
+        w.ends()
     );
     assert!(
         (h.unwrap() - 2.6).abs() < 0.006,
         "height {h:?} ends {:?}",
-        w.ends
+        w.ends()
     );
     assert_eq!(
-        w.ends[1][0],
+        w.ends()[1][0],
         EndSource::BoundingPlane,
         "the slab top bounds the wall's foot"
     );
@@ -291,7 +291,7 @@ fn a_bounding_plane_seen_only_far_from_the_end_does_not_place_it() {
         cloud.positions[k as usize].z -= 0.04;
     }
     let w = wall_of(&s, &cloud, &a);
-    assert_eq!(w.ends[1][0], EndSource::Edge, "{:?}", w.ends);
+    assert_eq!(w.ends()[1][0], EndSource::Edge, "{:?}", w.ends());
     assert!((w.built[1].unwrap() - 2.6).abs() < 0.006, "{:?}", w.built);
 }
 
@@ -314,7 +314,7 @@ fn a_free_edge_seen_sparsely_is_not_short() {
     let kept: Vec<u32> = top.into_values().collect();
     a[0].retain(|&k| cloud.positions[k as usize].z <= 2.58 || kept.contains(&k));
     let w = wall_of(&s, &cloud, &a);
-    assert_eq!(w.ends[1][1], EndSource::Edge, "{:?}", w.ends);
+    assert_eq!(w.ends()[1][1], EndSource::Edge, "{:?}", w.ends());
     assert!((w.built[1].unwrap() - 2.6).abs() < 0.006, "{:?}", w.built);
 }
 
@@ -379,7 +379,7 @@ fn points_past_a_moved_column_are_not_the_strips() {
         &MeasureOptions::default(),
     );
     let w = m[0].as_ref().unwrap();
-    assert_eq!(w.ends[1][0], EndSource::BoundingPlane, "{:?}", w.ends);
+    assert_eq!(w.ends()[1][0], EndSource::BoundingPlane, "{:?}", w.ends());
     assert!((w.built[1].unwrap() - 2.98).abs() < 0.006, "{:?}", w.built);
 }
 
@@ -391,7 +391,7 @@ fn a_stray_above_one_band_does_not_lift_a_wall_top() {
     a[0].push(cloud.positions.len() as u32);
     cloud.positions.push(Point3::new(1.7, 0.05, 2.628));
     let w = wall_of(&s, &cloud, &a);
-    assert_eq!(w.ends[1][1], EndSource::Edge, "{:?}", w.ends);
+    assert_eq!(w.ends()[1][1], EndSource::Edge, "{:?}", w.ends());
     assert!((w.built[1].unwrap() - 2.6).abs() < 0.004, "{:?}", w.built);
 }
 
@@ -399,7 +399,7 @@ fn a_stray_above_one_band_does_not_lift_a_wall_top() {
 fn shadowed_end_is_found_by_its_bounding_plane() {
     let (s, cloud, a) = scene(true, true);
     let w = wall_of(&s, &cloud, &a);
-    assert_eq!(w.ends[0][0], EndSource::BoundingPlane);
+    assert_eq!(w.ends()[0][0], EndSource::BoundingPlane);
     assert!((w.built[0].unwrap() - 4.06).abs() < 0.005, "{:?}", w.built);
 }
 
@@ -409,7 +409,7 @@ fn shadowed_end_without_a_bounding_surface_is_not_a_short_side() {
     // bounds that end: the side is unmeasured, never 3.56 m.
     let (s, cloud, a) = scene(true, false);
     let w = wall_of(&s, &cloud, &a);
-    assert_eq!(w.ends[0][0], EndSource::Unobserved);
+    assert_eq!(w.ends()[0][0], EndSource::Unobserved);
     assert_eq!(
         w.built[0], None,
         "an occluded end must not shorten the side"
@@ -422,8 +422,8 @@ fn a_free_edge_beyond_the_design_is_observed() {
     // The east end runs 6 cm past the design and nothing bounds it: the points prove it.
     let (s, cloud, a) = scene(false, false);
     let w = wall_of(&s, &cloud, &a);
-    assert_eq!(w.ends[0][1], EndSource::Edge);
-    assert_eq!(w.ends[0][0], EndSource::Edge);
+    assert_eq!(w.ends()[0][1], EndSource::Edge);
+    assert_eq!(w.ends()[0][0], EndSource::Edge);
     // The samples start up to one 2 cm step inside the west end.
     assert!((w.built[0].unwrap() - 4.06).abs() < 0.02, "{:?}", w.built);
 }
@@ -440,7 +440,7 @@ fn an_edge_at_a_crease_carries_the_crease_gap() {
     let opts = MeasureOptions::default();
     let m = measure_all(&s, &cloud, &a, &opts);
     let w = m[0].as_ref().unwrap();
-    assert_eq!(w.ends[0], [EndSource::Edge, EndSource::Edge]);
+    assert_eq!(w.ends()[0], [EndSource::Edge, EndSource::Edge]);
     let gap = CREASE_GAP_SPACINGS * opts.spacing / 3f64.sqrt();
     assert!(
         w.uncertainty[0] >= 2.0 * gap * 2f64.sqrt() * 0.99,
@@ -483,7 +483,7 @@ fn an_edge_at_the_search_window_is_not_an_edge() {
     };
     let m = measure_all(&[slab], &cloud, &[ring], &MeasureOptions::default());
     let w = m[0].as_ref().unwrap();
-    assert_eq!(w.built, [None, None], "{:?} {:?}", w.built, w.ends);
+    assert_eq!(w.built, [None, None], "{:?} {:?}", w.built, w.ends());
 }
 
 #[test]

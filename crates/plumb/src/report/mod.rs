@@ -510,7 +510,7 @@ pub fn surface_report(
             .map(|b| r6((b - design_dims[k]) / design_dims[k] * 100.0))
     }));
     r.uncertainty_m = Some(meas.uncertainty.map(r6));
-    r.ends = Some(meas.ends);
+    r.ends = Some(meas.ends());
     r
 }
 
