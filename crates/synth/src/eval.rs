@@ -107,7 +107,7 @@ pub fn evaluate(report: &Report, truth: &Truth) -> Evaluation {
 }
 
 /// For each truth surface, the report surface paired with it (each report surface used once).
-fn pair_surfaces(report: &Report, truth: &Truth) -> Vec<Option<usize>> {
+pub fn pair_surfaces(report: &Report, truth: &Truth) -> Vec<Option<usize>> {
     let mut pair: Vec<Option<usize>> = vec![None; truth.surfaces.len()];
     let mut used = vec![false; report.surfaces.len()];
     for (ti, t) in truth.surfaces.iter().enumerate() {

@@ -20,6 +20,7 @@ pub mod building;
 pub mod eval;
 pub mod files;
 pub mod grid;
+pub mod ground;
 pub mod mesh_artefacts;
 pub mod params;
 pub mod pose;
