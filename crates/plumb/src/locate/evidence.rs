@@ -78,3 +78,79 @@ fn share_along(n: &[i8; 3], d: &Vector3<f64>) -> f64 {
     }
     (n[0] as f64 * d.x + n[1] as f64 * d.y + n[2] as f64 * d.z).powi(2) / l2 as f64
 }
+
+/// The design's faces on a plan-and-height grid, to tell which scan hits the design already
+/// explains with every element standing where designed.
+pub(super) struct DesignFaces<'a> {
+    surfaces: &'a [Surface],
+    cell: f64,
+    grid: std::collections::HashMap<[i64; 3], Vec<u32>>,
+}
+
+impl<'a> DesignFaces<'a> {
+    /// Indexes `surfaces` by the `cell`-sized cubes their bounding boxes touch.
+    pub(super) fn new(surfaces: &'a [Surface], cell: f64) -> Self {
+        let mut grid: std::collections::HashMap<[i64; 3], Vec<u32>> = Default::default();
+        let key = |p: &Point3<f64>| [p.x, p.y, p.z].map(|c| (c / cell).floor() as i64);
+        for (i, s) in surfaces.iter().enumerate() {
+            let [[u0, u1], [v0, v1]] = s.extent;
+            let corners = [(u0, v0), (u0, v1), (u1, v0), (u1, v1)]
+                .map(|(u, v)| s.frame.to_3d(&crate::geom::Point2::new(u, v)));
+            let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
+            for c in &corners {
+                let k = key(c);
+                for a in 0..3 {
+                    lo[a] = lo[a].min(k[a]);
+                    hi[a] = hi[a].max(k[a]);
+                }
+            }
+            // A face spanning a whole storey in a fine grid is many cells; its bounding box
+            // is what a query can land in, so the box (one cell wider) is indexed.
+            for x in lo[0] - 1..=hi[0] + 1 {
+                for y in lo[1] - 1..=hi[1] + 1 {
+                    for z in lo[2] - 1..=hi[2] + 1 {
+                        grid.entry([x, y, z]).or_default().push(i as u32);
+                    }
+                }
+            }
+        }
+        DesignFaces {
+            surfaces,
+            cell,
+            grid,
+        }
+    }
+
+    /// Which samples of `element`, placed at `at`, hit the scan where a parallel face of
+    /// another element lies as designed (within a cell of its plane and outline): a hit there is that
+    /// element's, standing where designed, and proves nothing about where this one stands.
+    pub(super) fn others_explain(
+        &self,
+        occ: &Occupancy,
+        element: usize,
+        samples: &[(Point3<f64>, [i8; 3])],
+        at: &Vector3<f64>,
+    ) -> Vec<bool> {
+        let tol = occ.cell();
+        samples
+            .iter()
+            .map(|(p, n)| {
+                let q = p + at;
+                let qn = Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
+                let l = qn.norm();
+                let k = [q.x, q.y, q.z].map(|c| (c / self.cell).floor() as i64);
+                l > 0.0
+                    && occ.hit(&q, n)
+                    && self.grid.get(&k).is_some_and(|cands| {
+                        cands.iter().any(|&i| {
+                            let s = &self.surfaces[i as usize];
+                            s.element != element
+                                && (s.frame.normal.dot(&qn) / l).abs() >= 0.9
+                                && s.frame.height(&q).abs() <= tol
+                                && polygon_distance(&s.rings, &s.frame.to_2d(&q)) <= tol
+                        })
+                    })
+            })
+            .collect()
+    }
+}

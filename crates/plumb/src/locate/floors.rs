@@ -96,19 +96,28 @@ fn foot_of(ss: &[&Surface]) -> (f64, Vec<Point3<f64>>) {
     (z0, foot)
 }
 
-/// Up-facing faces of other elements at the foot's height that a foot corner lies on.
+/// Up-facing faces of other elements at the foot's height that a foot corner lies on, and
+/// that are a floor to it: larger than the foot's plan box. A wall's top strip beside a beam
+/// is no floor the beam stands on, and the horizontal points over it (the slab's underside a
+/// beam's depth higher) are no floor raised.
 fn supports_under<'a>(
     per: &[Vec<&'a Surface>],
     e: usize,
     z0: f64,
     foot: &[Point3<f64>],
 ) -> Vec<&'a Surface> {
+    let span = |k: usize| {
+        let v = foot.iter().map(|p| p[k]);
+        v.clone().fold(f64::NEG_INFINITY, f64::max) - v.fold(f64::INFINITY, f64::min)
+    };
+    let footprint = span(0) * span(1);
     per.iter()
         .enumerate()
         .filter(|(o, _)| *o != e)
         .flat_map(|(_, os)| os.iter().copied())
         .filter(|s| {
             faces_up(&s.frame.normal)
+                && s.area > footprint
                 && (s.frame.origin.z - z0).abs() <= TOUCH
                 && foot
                     .iter()

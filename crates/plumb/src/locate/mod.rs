@@ -25,7 +25,7 @@ use crate::cloud::PointCloud;
 use crate::design::Surface;
 use crate::geom::{Point3, Vector3};
 use crate::spatial::Occupancy;
-use evidence::{absent_across, axis_share, explained};
+use evidence::{absent_across, axis_share, explained, DesignFaces};
 use floors::with_floors_under;
 use rayon::prelude::*;
 use search::{coarse_candidates, element_samples, grid_best, refine, score};
@@ -92,9 +92,11 @@ pub fn locate_elements(
             v.push(s);
         }
     }
+    let design = DesignFaces::new(surfaces, 0.25);
     let shifts = per
         .par_iter()
-        .map(|ss| locate_element(ss, &coarse, &fine, opts).unwrap_or(zero))
+        .enumerate()
+        .map(|(e, ss)| locate_element(e, ss, &coarse, &fine, &design, opts).unwrap_or(zero))
         .collect::<Vec<_>>();
     with_floors_under(&per, cloud, shifts, opts)
 }
@@ -109,11 +111,13 @@ fn free(pinned: &[bool; 3], r: [f64; 3]) -> [f64; 3] {
     [0, 1, 2].map(|k| if pinned[k] { r[k] } else { 0.0 })
 }
 
-/// One element's translation from its surfaces `ss`; `None` when they give too few samples.
+/// Element `e`'s translation from its surfaces `ss`; `None` when they give too few samples.
 fn locate_element(
+    e: usize,
     ss: &[&Surface],
     coarse: &Occupancy,
     fine: &Occupancy,
+    design: &DesignFaces<'_>,
     opts: &LocateOptions,
 ) -> Option<ElementShift> {
     let samples = element_samples(ss, opts.samples);
@@ -159,6 +163,8 @@ fn locate_element(
         let t = without_unneeded(fine, &samples, t, &t0, &pinned);
         let s = score(fine, &samples, &t);
         let fit = Fit {
+            element: e,
+            design,
             fine,
             surfaces: ss,
             samples: &samples,
@@ -227,6 +233,9 @@ fn without_unneeded(
 
 /// An element's samples and its best place within the reach of matching.
 struct Fit<'a> {
+    element: usize,
+    /// Every design face, to discount the hits its neighbours explain where designed.
+    design: &'a DesignFaces<'a>,
     fine: &'a Occupancy,
     surfaces: &'a [&'a Surface],
     samples: &'a [(Point3<f64>, [i8; 3])],
@@ -252,8 +261,17 @@ impl Fit<'_> {
         // thickness, slid one thickness, half-fits in place; a slab lifted by its
         // thickness lays its underside on the floor. Each place is judged by the hits
         // the other cannot claim so.
-        let claimed0 = explained(fine, self.surfaces, samples, t0, t);
-        let claimed = explained(fine, self.surfaces, samples, t, t0);
+        // Nor do hits on a neighbour's face where the design has it: "nothing moved" already
+        // explains them (a column slid onto the wall face beside it, a slab onto the next).
+        let or = |a: Vec<bool>, b: Vec<bool>| a.iter().zip(&b).map(|(x, y)| *x || *y).collect();
+        let claimed0: Vec<bool> = or(
+            explained(fine, self.surfaces, samples, t0, t),
+            self.design.others_explain(fine, self.element, samples, t0),
+        );
+        let claimed: Vec<bool> = or(
+            explained(fine, self.surfaces, samples, t, t0),
+            self.design.others_explain(fine, self.element, samples, t),
+        );
         let count = |m: &[bool]| m.iter().filter(|&&c| c).count();
         let own0 = s0 - count(&claimed0);
         let own = s - count(&claimed);

@@ -228,3 +228,34 @@ fn a_column_where_designed_stays() {
     let shifts = locate_elements(&surfaces, &cloud, 1, &LocateOptions::default());
     assert_eq!(shifts[0].shift, Vector3::zeros());
 }
+
+#[test]
+fn a_beam_on_a_wider_wall_stands_on_no_floor_the_slab_over_it_raises() {
+    use crate::design::surfaces::tests::{box_mesh, design_of};
+    // A 30 cm wall, a 20 cm beam on it (the wall's top shows 5 cm each side), a slab on the
+    // beam. Built as designed.
+    let design = design_of(&[
+        box_mesh("w", [0.0, 0.0, 0.0], [4.0, 0.3, 2.6]),
+        box_mesh("b", [0.0, 0.05, 2.6], [4.0, 0.25, 2.95]),
+        box_mesh("s", [-1.0, -1.0, 2.95], [5.0, 1.3, 3.15]),
+    ]);
+    let surfaces = crate::design::surfaces::visible_surfaces(&design, &Default::default());
+    let mut cloud = sampled(&surfaces);
+    // As a scan from the floor sees it: the wall's top strips (above the scanner) are not
+    // seen, and normals carry no sign, so the slab's underside faces up like a floor.
+    let keep: Vec<bool> = (cloud.positions.iter().zip(&cloud.normals))
+        .map(|(p, n)| !(faces_up(n) && (p.z - 2.6).abs() < 0.01))
+        .collect();
+    let mut k = keep.iter();
+    cloud.positions.retain(|_| *k.next().unwrap_or(&true));
+    let mut k = keep.iter();
+    cloud.normals.retain(|_| *k.next().unwrap_or(&true));
+    for n in &mut cloud.normals {
+        if n.z < 0.0 {
+            *n = -*n;
+        }
+    }
+    let b = design.elements.iter().position(|e| e.name == "b").unwrap();
+    let shifts = locate_elements(&surfaces, &cloud, 3, &LocateOptions::default());
+    assert_eq!(shifts[b].shift, Vector3::zeros(), "{:?}", shifts[b].shift);
+}

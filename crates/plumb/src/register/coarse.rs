@@ -150,7 +150,8 @@ pub fn yaw_candidates(scan_normals: &[Vector3<f64>], target: &Target) -> Vec<f64
 }
 
 /// Offsets `d` (target = scan + d) along `axis` from the cross-correlation of the positions of
-/// points whose normals are near ±axis; strongest first (at most `max`, above 60 % of the best).
+/// points whose normals are near ±axis; strongest first (at most `max`, above `share` of the
+/// best).
 pub fn axis_offsets(
     scan: &[Point3<f64>],
     scan_normals: &[Vector3<f64>],
@@ -158,6 +159,7 @@ pub fn axis_offsets(
     axis: &Vector3<f64>,
     bin: f64,
     max: usize,
+    share: f64,
 ) -> Vec<f64> {
     let pick =
         |p: &Point3<f64>, n: &Vector3<f64>| (n.dot(axis).abs() > 0.9).then(|| p.coords.dot(axis));
@@ -189,7 +191,7 @@ pub fn axis_offsets(
     }
     let corr = smooth_linear(&corr, 2.0);
     let mut out: Vec<f64> = Vec::new();
-    for (k, _) in peaks(&corr, false, 0.6, 8) {
+    for (k, _) in peaks(&corr, false, share, 8) {
         let d = ht.0 - hs.0 + (k - (ns as f64 - 1.0)) * bin;
         if out.iter().all(|o| (o - d).abs() > 0.1) {
             out.push(d);
@@ -283,7 +285,7 @@ mod tests {
             surface: vec![0; tp.len()],
             points: tp,
         };
-        let d = axis_offsets(&sp, &sn, &target, &ax, 0.01, 2);
+        let d = axis_offsets(&sp, &sn, &target, &ax, 0.01, 2, 0.6);
         assert!((d[0] - 123.456).abs() < 0.006, "{d:?}");
     }
 }

@@ -44,8 +44,16 @@ pub struct RegisterOptions {
     pub score_angle_deg: f64,
     /// Histogram bin for the translation search, metres.
     pub offset_bin: f64,
-    /// Translation hypotheses kept per horizontal axis.
+    /// Translation hypotheses kept per horizontal axis: the strongest plane-offset peaks above
+    /// 60 % of the best.
     pub offsets_per_axis: usize,
+    /// Vertical translation hypotheses kept, strongest first.
+    pub vertical_offsets: usize,
+    /// A vertical peak is a hypothesis down to this share of the strongest. Low, because the
+    /// ground round a building is one plane of many points: it pairs with a roof or a ceiling
+    /// as strongly as all the floors pair with theirs, and storeys built alike correlate a
+    /// storey off as well as in place; the settled fits' surface support then decides.
+    pub vertical_peak_share: f64,
     /// Neighbours for normals when the scan has none.
     pub normal_k: usize,
     /// Cell of the occupancy grid that finds each point's open side, m (about twice the
@@ -70,6 +78,8 @@ impl Default for RegisterOptions {
             score_angle_deg: 20.0,
             offset_bin: 0.01,
             offsets_per_axis: 2,
+            vertical_offsets: 3,
+            vertical_peak_share: 0.2,
             normal_k: 16,
             facing_cell: 0.04,
             search_pose: true,
@@ -398,8 +408,8 @@ fn coarse_search(
         let rn: Vec<Vector3<f64>> = hist.n.iter().map(|n| rot * n).collect();
         let k = opts.offsets_per_axis.max(1);
         // Plane-offset candidates along one axis; no peak means no shift along it.
-        let offsets = |axis: Vector3<f64>, keep: usize| {
-            let v = coarse::axis_offsets(&rp, &rn, target, &axis, opts.offset_bin, keep);
+        let offsets = |axis: Vector3<f64>, keep: usize, share: f64| {
+            let v = coarse::axis_offsets(&rp, &rn, target, &axis, opts.offset_bin, keep, share);
             if v.is_empty() {
                 vec![0.0]
             } else {
@@ -407,19 +417,26 @@ fn coarse_search(
             }
         };
         let (dx, dy, dz) = (
-            offsets(Vector3::x(), k),
-            offsets(Vector3::y(), k),
-            offsets(Vector3::z(), 1),
+            offsets(Vector3::x(), k, 0.6),
+            offsets(Vector3::y(), k, 0.6),
+            offsets(
+                Vector3::z(),
+                opts.vertical_offsets.max(1),
+                opts.vertical_peak_share,
+            ),
         );
-        for &x in &dx {
-            for &y in &dy {
-                let init = Isometry3::from_parts(Translation3::new(x, y, dz[0]), rot);
-                let r = icp(&cs.p, &cs.n, &cs.signed, target, tree, init, &wide);
-                let (fit, rmse) =
-                    inlier_stats(&cs.p, &cs.n, &cs.signed, target, tree, &r.transform, &gate);
-                tried += 1;
-                scored.push((fit, rmse, r.transform));
-            }
+        let combos: Vec<(f64, f64, f64)> = dx
+            .iter()
+            .flat_map(|&x| dy.iter().map(move |&y| (x, y)))
+            .flat_map(|(x, y)| dz.iter().map(move |&z| (x, y, z)))
+            .collect();
+        for (x, y, z) in combos {
+            let init = Isometry3::from_parts(Translation3::new(x, y, z), rot);
+            let r = icp(&cs.p, &cs.n, &cs.signed, target, tree, init, &wide);
+            let (fit, rmse) =
+                inlier_stats(&cs.p, &cs.n, &cs.signed, target, tree, &r.transform, &gate);
+            tried += 1;
+            scored.push((fit, rmse, r.transform));
         }
     }
     // Best first (inlier fraction, then rmse); candidates that converged to the same pose

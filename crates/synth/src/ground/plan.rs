@@ -324,8 +324,26 @@ impl Plan {
                 push(ElementKind::Slab, b);
             }
         }
-        let openings = self
-            .openings
+        let openings = self.opening_boxes(&elements, &wall_index);
+        let rooms = self.room_boxes();
+        let outline = self.outline();
+        Building {
+            params: BuildingParams::thesis(),
+            elements,
+            openings,
+            rooms,
+            envelope: outline,
+            outline,
+        }
+    }
+
+    /// The openings cut from their walls (`wall_index`: element index of each storey's wall).
+    fn opening_boxes(
+        &self,
+        elements: &[ElementBox],
+        wall_index: &std::collections::BTreeMap<(Seg, usize), usize>,
+    ) -> Vec<OpeningBox> {
+        self.openings
             .iter()
             .filter_map(|o| {
                 let host = *wall_index.get(&(o.seg, o.storey))?;
@@ -342,9 +360,14 @@ impl Plan {
                     bounds: b,
                 })
             })
-            .collect();
+            .collect()
+    }
+
+    /// One room per built bay and storey, between the column faces, floor to beam underside.
+    fn room_boxes(&self) -> Vec<RoomBox> {
+        let c = self.column / 2.0;
         let mut rooms = Vec::new();
-        for k in 0..storeys {
+        for k in 0..self.storey_heights.len() {
             let z = [
                 self.level(k),
                 self.level(k) + self.storey_heights[k] - self.beam_depth,
@@ -364,6 +387,13 @@ impl Plan {
                 }
             }
         }
+        rooms
+    }
+
+    /// The building's outer box: column outer faces, lowest slab's bottom to the top.
+    fn outline(&self) -> IBox {
+        let c = self.column / 2.0;
+        let storeys = self.storey_heights.len();
         let top = self.level(storeys - 1)
             + self.storey_heights[storeys - 1]
             + if self.roof { self.slab } else { 0.0 };
@@ -371,15 +401,7 @@ impl Plan {
             self.xs.last().copied().unwrap_or(0.0),
             self.ys.last().copied().unwrap_or(0.0),
         );
-        let outline = IBox::from_m([-c, x1 + c], [-c, y1 + c], [-self.slab, top]);
-        Building {
-            params: BuildingParams::thesis(),
-            elements,
-            openings,
-            rooms,
-            envelope: outline,
-            outline,
-        }
+        IBox::from_m([-c, x1 + c], [-c, y1 + c], [-self.slab, top])
     }
 
     /// Grid nodes that touch a built bay: where the columns stand.

@@ -36,7 +36,7 @@ pub enum SideCall {
 /// One side of a seen, built surface.
 #[derive(Debug, Clone, Serialize)]
 pub struct SideScore {
-    /// `element:index[k]`.
+    /// The report's surface id and the side, `element:index[k]` (for `plumb explain`).
     pub id: String,
     /// True |built − design| minus the tightest limit, metres (positive: out of limits).
     pub margin_m: f64,
@@ -55,7 +55,7 @@ pub struct CaseScore {
     pub sides: Vec<SideScore>,
     /// Built design surfaces whose sides are all within limits.
     pub compliant_surfaces: usize,
-    /// Of those, reported out of limits.
+    /// Of those, reported out of limits (report ids).
     pub false_out: Vec<String>,
     /// The report's verdict agrees with the truth's (compliant, or out of limits).
     pub verdict_right: bool,
@@ -77,7 +77,7 @@ pub fn score(report: &Report, truth: &Truth) -> CaseScore {
         if t.foul == 0 {
             compliant_surfaces += 1;
             if r.status == Status::OutOfLimits {
-                false_out.push(t.id.clone());
+                false_out.push(r.design.id.clone());
             }
         }
         if t.visible_fraction <= SEEN_SHARE || r.status == Status::NotMeasurable {
@@ -101,7 +101,7 @@ pub fn score(report: &Report, truth: &Truth) -> CaseScore {
                 }
             };
             sides.push(SideScore {
-                id: format!("{}[{k}]", t.id),
+                id: format!("{}[{k}]", r.design.id),
                 margin_m: margin,
                 call,
                 err_m: built.map(|b| (b - tb[k]).abs()),

@@ -1,0 +1,58 @@
+//! Seeds of the proving ground (`plumb_synth::ground`, `cargo run --release --example ground`)
+//! that once failed, checked with the defaults. Heavy (a few million points each): run with
+//! `cargo test --release --test ground -- --ignored`.
+
+use plumb_synth::ground::{check_case, make_case, score, GroundCase};
+
+/// Makes case `seed` and checks it as `plumb check` does, with the defaults.
+fn checked(seed: u64) -> (GroundCase, plumb::report::Report, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let case = make_case(seed, dir.path()).unwrap();
+    let report = check_case(&case).unwrap().report;
+    (case, report, dir)
+}
+
+/// Storeys built alike correlate a storey off as well as in place, and the ground round the
+/// building pairs with a ceiling or a roof: seeds 0 and 10 (built exactly, 3 and 2 storeys)
+/// registered 3.64 m and 3.64 m high (10 also turned 180°), seed 11 (a bay 3.9 cm longer)
+/// 3.19 m high, seed 13 (one storey, a roof, built 15 cm lower) 3.03 m high.
+#[test]
+#[ignore = "heavy: four scans of a few million points; run with --release -- --ignored"]
+fn registration_holds_on_storeys_built_alike_and_under_a_roof() {
+    for (seed, max_m) in [(0, 0.005), (10, 0.005), (11, 0.05), (13, 0.2)] {
+        let (case, report, _dir) = checked(seed);
+        let s = score(&report, &case.truth);
+        let [rot, shift] = s.registration;
+        assert!(
+            rot < 0.05 && shift < max_m,
+            "seed {seed} ({}): registration off by {rot:.4}° and {shift:.3} m",
+            case.change.what
+        );
+    }
+}
+
+/// Elements that did not move stay where designed: seed 7 (3 storeys and an extra partition)
+/// raised every beam that sits on a wider wall by its own depth (the slab's underside over the
+/// wall's top strip passed for a raised floor): 21 false alarms. Seed 9 (an opening 7.8 cm
+/// narrower) slid a corner column 0.38 m onto its neighbours' faces: 5 false alarms.
+#[test]
+#[ignore = "heavy: two scans of a few million points; run with --release -- --ignored"]
+fn elements_that_did_not_move_stay_where_designed() {
+    for seed in [7, 9] {
+        let (case, report, _dir) = checked(seed);
+        for s in &report.surfaces {
+            let shift = s.element_shift_m.unwrap_or_default();
+            let norm = shift.iter().map(|c| c * c).sum::<f64>().sqrt();
+            assert!(
+                norm < 0.12,
+                "seed {seed} ({}): {} located {shift:?} m from its design",
+                case.change.what,
+                s.design.element
+            );
+        }
+        if seed == 7 {
+            let right = score(&report, &case.truth).verdict_right;
+            assert!(right, "seed 7: {:?}", report.summary.verdict);
+        }
+    }
+}
