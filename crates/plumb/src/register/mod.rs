@@ -47,12 +47,15 @@ pub struct RegisterOptions {
     /// Translation hypotheses kept per horizontal axis: the strongest plane-offset peaks above
     /// 60 % of the best.
     pub offsets_per_axis: usize,
-    /// Vertical translation hypotheses kept, strongest first.
+    /// Vertical translation hypotheses kept, strongest first: enough for every storey of a
+    /// three-storey building to pair with the ground once and the floors still to have theirs
+    /// (each costs a short ICP per yaw and horizontal pair).
     pub vertical_offsets: usize,
     /// A vertical peak is a hypothesis down to this share of the strongest. Low, because the
     /// ground round a building is one plane of many points: it pairs with a roof or a ceiling
-    /// as strongly as all the floors pair with theirs, and storeys built alike correlate a
-    /// storey off as well as in place; the settled fits' surface support then decides.
+    /// more strongly than all the floors pair with theirs (a storey built 7 cm lower leaves the
+    /// right offset the sixth peak, at under a tenth of the strongest), and storeys built alike
+    /// correlate a storey off as well as in place; the settled fits' surface support decides.
     pub vertical_peak_share: f64,
     /// Neighbours for normals when the scan has none.
     pub normal_k: usize,
@@ -78,8 +81,8 @@ impl Default for RegisterOptions {
             score_angle_deg: 20.0,
             offset_bin: 0.01,
             offsets_per_axis: 2,
-            vertical_offsets: 3,
-            vertical_peak_share: 0.2,
+            vertical_offsets: 6,
+            vertical_peak_share: 0.05,
             normal_k: 16,
             facing_cell: 0.04,
             search_pose: true,
