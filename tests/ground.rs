@@ -17,11 +17,20 @@ fn checked(seed: u64) -> (GroundCase, plumb::report::Report, tempfile::TempDir) 
 /// registered 3.64 m and 3.64 m high (10 also turned 180°), seed 11 (a bay 3.9 cm longer)
 /// 3.19 m high, seed 13 (one storey, a roof, built 15 cm lower) 3.03 m high.
 #[test]
-#[ignore = "heavy: five scans of a few million points; run with --release -- --ignored"]
+#[ignore = "heavy: seven scans of a few million points; run with --release -- --ignored"]
 fn registration_holds_on_storeys_built_alike_and_under_a_roof() {
-    // Seed 4 (two storeys, the upper one built 7.4 cm lower) then still registered a storey
-    // high (3.44 m): the right vertical offset was only the sixth plane-correlation peak.
-    for (seed, max_m) in [(0, 0.005), (10, 0.005), (11, 0.05), (13, 0.2), (4, 0.1)] {
+    // Seeds 4, 73 and 83 (storeys built 5-7 cm lower) then still registered a storey high
+    // (3.07-3.68 m): the right vertical offset was only the sixth plane-correlation peak.
+    let seeds = [
+        (0, 0.005),
+        (10, 0.005),
+        (11, 0.05),
+        (13, 0.2),
+        (4, 0.1),
+        (73, 0.1),
+        (83, 0.1),
+    ];
+    for (seed, max_m) in seeds {
         let (case, report, _dir) = checked(seed);
         let s = score(&report, &case.truth);
         let [rot, shift] = s.registration;
