@@ -20,19 +20,24 @@ pub(super) fn explained(
         .iter()
         .map(|(p, n)| {
             let q = p + from;
-            let qn = Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
-            let l = qn.norm();
             let local = q - to;
-            l > 0.0
-                && occ.hit(&q, n)
-                && surfaces.iter().any(|s| {
-                    (s.frame.normal.dot(&qn) / l).abs() >= 0.9
-                        && s.frame.height(p).abs() > tol
-                        && s.frame.height(&local).abs() <= tol
-                        && polygon_distance(&s.rings, &s.frame.to_2d(&local)) <= tol
-                })
+            occ.hit(&q, n)
+                && surfaces
+                    .iter()
+                    .any(|s| s.frame.height(p).abs() > tol && lies_on(s, &local, n, tol))
         })
         .collect()
+}
+
+/// True when `q`, with the quantised normal `n`, lies on the parallel face `s`: within `tol`
+/// of its plane and its outline.
+fn lies_on(s: &Surface, q: &Point3<f64>, n: &[i8; 3], tol: f64) -> bool {
+    let qn = Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
+    let l = qn.norm();
+    l > 0.0
+        && (s.frame.normal.dot(&qn) / l).abs() >= 0.9
+        && s.frame.height(q).abs() <= tol
+        && polygon_distance(&s.rings, &s.frame.to_2d(q)) <= tol
 }
 
 /// True when the samples on faces across the move `from → to` (weighted by the square of
@@ -88,7 +93,8 @@ pub(super) struct DesignFaces<'a> {
 }
 
 impl<'a> DesignFaces<'a> {
-    /// Indexes `surfaces` by the `cell`-sized cubes their bounding boxes touch.
+    /// Indexes `surfaces` by the `cell`-sized cubes their bounding boxes touch (the cell only
+    /// trades memory for candidates per query; it decides nothing).
     pub(super) fn new(surfaces: &'a [Surface], cell: f64) -> Self {
         let mut grid: std::collections::HashMap<[i64; 3], Vec<u32>> = Default::default();
         let key = |p: &Point3<f64>| [p.x, p.y, p.z].map(|c| (c / cell).floor() as i64);
@@ -136,18 +142,12 @@ impl<'a> DesignFaces<'a> {
             .iter()
             .map(|(p, n)| {
                 let q = p + at;
-                let qn = Vector3::new(n[0] as f64, n[1] as f64, n[2] as f64);
-                let l = qn.norm();
                 let k = [q.x, q.y, q.z].map(|c| (c / self.cell).floor() as i64);
-                l > 0.0
-                    && occ.hit(&q, n)
+                occ.hit(&q, n)
                     && self.grid.get(&k).is_some_and(|cands| {
                         cands.iter().any(|&i| {
                             let s = &self.surfaces[i as usize];
-                            s.element != element
-                                && (s.frame.normal.dot(&qn) / l).abs() >= 0.9
-                                && s.frame.height(&q).abs() <= tol
-                                && polygon_distance(&s.rings, &s.frame.to_2d(&q)) <= tol
+                            s.element != element && lies_on(s, &q, n, tol)
                         })
                     })
             })

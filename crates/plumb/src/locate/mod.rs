@@ -30,6 +30,10 @@ use floors::with_floors_under;
 use rayon::prelude::*;
 use search::{coarse_candidates, element_samples, grid_best, refine, score};
 
+/// Cell of the index of design faces, metres: about a column's width, so a query meets a few
+/// faces.
+const DESIGN_INDEX_CELL: f64 = 0.25;
+
 /// Parameters of [`locate_elements`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LocateOptions {
@@ -92,7 +96,7 @@ pub fn locate_elements(
             v.push(s);
         }
     }
-    let design = DesignFaces::new(surfaces, 0.25);
+    let design = DesignFaces::new(surfaces, DESIGN_INDEX_CELL);
     let shifts = per
         .par_iter()
         .enumerate()

@@ -44,9 +44,11 @@ pub struct RegisterOptions {
     pub score_angle_deg: f64,
     /// Histogram bin for the translation search, metres.
     pub offset_bin: f64,
-    /// Translation hypotheses kept per horizontal axis: the strongest plane-offset peaks above
-    /// 60 % of the best.
+    /// Translation hypotheses kept per horizontal axis, strongest first.
     pub offsets_per_axis: usize,
+    /// A horizontal peak is a hypothesis down to this share of the strongest: wall planes are
+    /// many and similar in strength, and the yaw × offset grid grows with their product.
+    pub peak_share: f64,
     /// Vertical translation hypotheses kept, strongest first: enough for every storey of a
     /// three-storey building to pair with the ground once and the floors still to have theirs
     /// (each costs a short ICP per yaw and horizontal pair).
@@ -81,6 +83,7 @@ impl Default for RegisterOptions {
             score_angle_deg: 20.0,
             offset_bin: 0.01,
             offsets_per_axis: 2,
+            peak_share: 0.6,
             vertical_offsets: 6,
             vertical_peak_share: 0.05,
             normal_k: 16,
@@ -420,8 +423,8 @@ fn coarse_search(
             }
         };
         let (dx, dy, dz) = (
-            offsets(Vector3::x(), k, 0.6),
-            offsets(Vector3::y(), k, 0.6),
+            offsets(Vector3::x(), k, opts.peak_share),
+            offsets(Vector3::y(), k, opts.peak_share),
             offsets(
                 Vector3::z(),
                 opts.vertical_offsets.max(1),
