@@ -9,6 +9,7 @@ use crate::cloud::PointCloud;
 use crate::design::Surface;
 use crate::fit::PlaneFit;
 use crate::geom::{segment_distance, Plane, Point2, Point3};
+use crate::spatial::CellGrid;
 
 /// How near an end line a bounding surface's points must be seen, metres.
 const BOUND_REACH: f64 = 0.3;
@@ -78,6 +79,29 @@ pub(super) struct EndContext<'a> {
     pub(super) assigned: &'a [Vec<u32>],
     pub(super) opts: &'a MeasureOptions,
     pub(super) sigma_pt: f64,
+    /// Every cloud point by cell, for what lies beyond an edge whatever surface it went to.
+    pub(super) grid: &'a CloudGrid,
+    /// How far off the built plane a point still lies on it, metres (the edge points' own
+    /// tolerance).
+    pub(super) plane_tol: f64,
+}
+
+/// Every cloud point's index, by cubic cell of [`CloudGrid::CELL`].
+pub(crate) struct CloudGrid(CellGrid<3, Vec<u32>>);
+
+impl CloudGrid {
+    /// Cell edge, metres: a few end-band windows' worth, so that a window visits a handful of
+    /// cells.
+    const CELL: f64 = 0.1;
+
+    /// Buckets every point of `cloud`.
+    pub(crate) fn new(cloud: &PointCloud) -> Self {
+        let mut g = CellGrid::new(Self::CELL);
+        for (i, p) in cloud.positions.iter().enumerate() {
+            g.push([p.x, p.y, p.z], i as u32);
+        }
+        CloudGrid(g)
+    }
 }
 
 impl EndContext<'_> {
@@ -125,6 +149,95 @@ impl EndContext<'_> {
             .collect()
     }
 
+    /// Whether the surface's plane runs on past the edge at `at`: in most end bands that hold
+    /// the edge, the cloud (whatever surface its points were given to) has points on the
+    /// built plane just beyond it, at [`MeasureOptions::continuation_share`] of the density
+    /// just inside. Then the points did not stop there: they were shared out at a seam the
+    /// scan cannot see (a beam face 5 mm proud of the wall below it, the floor running on
+    /// through a door), and no edge was observed. An observed edge has empty space or
+    /// another plane beyond it.
+    fn runs_on(
+        &self,
+        pts2: &[Point2<f64>],
+        axis: usize,
+        is_max: bool,
+        bands: &[(f64, f64)],
+        at: f64,
+    ) -> bool {
+        let h = self.opts.spacing;
+        let other = 1 - axis;
+        let sign = if is_max { 1.0 } else { -1.0 };
+        // Past the crease band a perpendicular neighbour's points could fill (see
+        // CREASE_GAP_SPACINGS), and as deep as the edge window `stops_at` reads.
+        let (near, far) = (CREASE_GAP_SPACINGS * h, 4.0 * h);
+        let inside_depth = far - near;
+        let (mut held, mut running) = (0usize, 0usize);
+        for &(lo, hi) in bands {
+            let inside = pts2
+                .iter()
+                .filter(|p| p[other] >= lo && p[other] < hi)
+                .filter(|p| (0.0..=inside_depth).contains(&(sign * (at - p[axis]))))
+                .count();
+            if inside < 3 {
+                continue;
+            }
+            held += 1;
+            let beyond = self.cloud_in_window(axis, (lo, hi), (at + sign * near, at + sign * far));
+            if beyond as f64 >= self.opts.continuation_share * inside as f64 {
+                running += 1;
+            }
+        }
+        held > 0 && 2 * running > held
+    }
+
+    /// Cloud points on the built plane (within [`EndContext::plane_tol`]) whose built-frame
+    /// coordinates lie in `along` on `axis` and in `across` on the other.
+    fn cloud_in_window(&self, axis: usize, across: (f64, f64), along: (f64, f64)) -> usize {
+        let other = 1 - axis;
+        let (a0, a1) = (along.0.min(along.1), along.0.max(along.1));
+        let mut q = [[0.0; 2]; 4];
+        for (k, (x, y)) in [
+            (a0, across.0),
+            (a0, across.1),
+            (a1, across.0),
+            (a1, across.1),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            q[k][axis] = x;
+            q[k][other] = y;
+        }
+        let n = self.frame.normal.into_inner() * self.plane_tol;
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for c in q {
+            let p = self.frame.to_3d(&Point2::new(c[0], c[1]));
+            for p in [p + n, p - n] {
+                for d in 0..3 {
+                    lo[d] = lo[d].min(p[d]);
+                    hi[d] = hi[d].max(p[d]);
+                }
+            }
+        }
+        let g = &self.grid.0;
+        let mut count = 0;
+        for (_, ids) in g.block(g.key(lo), g.key(hi)) {
+            for p in ids
+                .iter()
+                .filter_map(|&i| self.cloud.positions.get(i as usize))
+            {
+                if self.frame.height(p).abs() > self.plane_tol {
+                    continue;
+                }
+                let q = self.frame.to_2d(p);
+                if q[axis] >= a0 && q[axis] <= a1 && q[other] >= across.0 && q[other] < across.1 {
+                    count += 1;
+                }
+            }
+        }
+        count
+    }
+
     /// Finds every end, with the end bands of each side mapped by the other axis' map.
     #[allow(clippy::needless_range_loop)] // `axis` indexes several per-axis arrays at once.
     pub(super) fn ends(
@@ -148,7 +261,8 @@ impl EndContext<'_> {
                 let sign = if e == 1 { 1.0 } else { -1.0 };
                 let window = info.design + sign * (opts.search_margin - 2.0 * opts.spacing);
                 let edge = observed_edge(pts2, axis, e == 1, &bands, opts)
-                    .filter(|x| sign * (x.0 - window) < 0.0);
+                    .filter(|x| sign * (x.0 - window) < 0.0)
+                    .filter(|x| !self.runs_on(pts2, axis, e == 1, &bands, x.0));
                 let [lo, hi] = s.extent[other];
                 let line = [lo, hi].map(|x| s.frame.to_3d(&axis_point(axis, info.design, x)));
                 let seen_near = |j: usize| self.seen_near(j, &line);

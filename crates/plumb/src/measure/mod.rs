@@ -29,7 +29,7 @@ use crate::geom::{Plane, Point2, Point3, UnitVector3};
 use bounds::{on_sibling_plane, supports_its_design, well_seen, Bounds};
 use coverage::{coverage, near_patches};
 pub use end_model::{ring_extreme_in_band, EndModel};
-use ends::{Affine1, EndContext, Ends};
+use ends::{Affine1, CloudGrid, EndContext, Ends};
 
 /// Tuning of the measurement; the defaults suit 1–2 cm voxel clouds with a few mm of noise.
 #[derive(Debug, Clone, Copy)]
@@ -55,6 +55,12 @@ pub struct MeasureOptions {
     /// edge found there is where the search stopped, not where the face ends (the ground
     /// around a slab's underside, a facade running on past its design).
     pub search_margin: f64,
+    /// An edge is observed only where the points stop: where the cloud shows the built plane
+    /// running on just past it at this share of the density just inside (points given to
+    /// another surface at a seam the scan cannot see), the edge is not one. A quarter: a
+    /// face seen more obliquely beyond the seam is sampled thinner, and real empty space or a
+    /// step holds at most a few stray points.
+    pub continuation_share: f64,
 }
 
 impl Default for MeasureOptions {
@@ -67,6 +73,7 @@ impl Default for MeasureOptions {
             min_points: 20,
             agree_tol: 0.03,
             search_margin: 0.6,
+            continuation_share: 0.25,
         }
     }
 }
@@ -209,22 +216,42 @@ pub fn measure_located(
         fits: &bounds,
         well_seen: &well_seen,
     };
+    let grid = CloudGrid::new(cloud);
+    let shared = Shared {
+        surfaces,
+        cloud,
+        assigned,
+        fits: &fits,
+        bounds: &bounds,
+        model: &model,
+        grid: &grid,
+    };
     (0..surfaces.len())
-        .map(|i| measure_one(i, surfaces, cloud, assigned, &fits, &bounds, &model, opts))
+        .map(|i| measure_one(i, &shared, opts))
         .collect()
 }
 
-#[allow(clippy::too_many_arguments)]
-fn measure_one(
-    i: usize,
-    surfaces: &[Surface],
-    cloud: &PointCloud,
-    assigned: &[Vec<u32>],
-    fits: &[Option<PlaneFit>],
-    bounds: &Bounds<'_>,
-    model: &EndModel,
-    opts: &MeasureOptions,
-) -> Option<Measurement> {
+/// What every surface's measurement reads: the design, the cloud and the first pass's fits.
+struct Shared<'a> {
+    surfaces: &'a [Surface],
+    cloud: &'a PointCloud,
+    assigned: &'a [Vec<u32>],
+    fits: &'a [Option<PlaneFit>],
+    bounds: &'a Bounds<'a>,
+    model: &'a EndModel,
+    grid: &'a CloudGrid,
+}
+
+fn measure_one(i: usize, sh: &Shared<'_>, opts: &MeasureOptions) -> Option<Measurement> {
+    let Shared {
+        surfaces,
+        cloud,
+        assigned,
+        fits,
+        bounds,
+        model,
+        grid,
+    } = *sh;
     let s = &surfaces[i];
     let idx: &[u32] = assigned.get(i).map_or(&[], |v| v.as_slice());
     let fit = fits[i]?;
@@ -277,6 +304,8 @@ fn measure_one(
         assigned,
         opts,
         sigma_pt: fit.rms.max(0.5e-3),
+        grid,
+        plane_tol: (4.0 * fit.rms).max(0.01),
     };
     // Pass 1 finds the ends with the design's bands; pass 2 again with the bands mapped onto
     // the built surface, since a face that grew or moved puts its end bands elsewhere (a wall

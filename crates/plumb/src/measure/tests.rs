@@ -581,3 +581,72 @@ fn a_polygon_meeting_its_end_at_a_vertex_has_a_corner_end() {
     let ends = &EndModel::new(&[wall]).ends[0];
     assert!(ends.iter().flatten().all(|e| !e.corner));
 }
+
+/// A beam face (normal -y, x 0.3..4.3, design z 2.6..3.0) over a wall face set back
+/// `setback` metres; both built 15 cm higher (a taller storey). The points are shared out at
+/// the design seam z = 2.6, as matching does: above it to the beam, below it to the wall.
+fn beam_over_wall(setback: f64) -> (Vec<Surface>, PointCloud, Vec<Vec<u32>>) {
+    let beam = rect(
+        "b1:0",
+        Point3::new(0.0, 0.045, 0.0),
+        -Vector3::y(),
+        [0.3, 4.3],
+        [2.6, 3.0],
+    );
+    let mut wall = rect(
+        "w1:0",
+        Point3::new(0.0, 0.045 + setback, 0.0),
+        -Vector3::y(),
+        [0.3, 4.3],
+        [0.0, 2.6],
+    );
+    wall.element = 1;
+    let mut rng = SmallRng::seed_from_u64(11);
+    let mut pts = Vec::new();
+    let b = sample(
+        &beam,
+        [0.3, 4.3],
+        [2.75, 3.15],
+        |_, _| false,
+        &mut rng,
+        &mut pts,
+    );
+    let w = sample(
+        &wall,
+        [0.3, 4.3],
+        [0.0, 2.75],
+        |_, _| false,
+        &mut rng,
+        &mut pts,
+    );
+    let (mut to_beam, mut to_wall): (Vec<u32>, Vec<u32>) = w
+        .into_iter()
+        .partition(|&i| setback < 0.01 && pts[i as usize].z >= 2.6);
+    to_beam.extend(b);
+    to_wall.sort_unstable();
+    let cloud = PointCloud {
+        positions: pts,
+        ..Default::default()
+    };
+    (vec![beam, wall], cloud, vec![to_beam, to_wall])
+}
+
+#[test]
+fn points_shared_out_at_an_unseen_seam_are_no_edge() {
+    // The wall below is 5 mm behind the beam face: one plane to a scanner with mm noise. The
+    // beam's points stop at the design seam only because matching gave the rest to the wall;
+    // the plane runs on, so the beam's lower end is not observed, and its depth is not the
+    // 0.55 m from the seam to its built top.
+    let (s, cloud, a) = beam_over_wall(0.005);
+    let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
+    let b = m[0].as_ref().expect("the beam face is measured");
+    assert_eq!(b.evidence[1][0].edge_m, None, "{:?}", b.evidence[1][0]);
+    assert_eq!(b.built[1], None, "{:?}", b.built);
+    // Set back 5 cm, the wall is another plane: the beam's points stop where it ends (short
+    // of its design end, so that end itself stays open: it may be a shadow).
+    let (s, cloud, a) = beam_over_wall(0.05);
+    let m = measure_all(&s, &cloud, &a, &MeasureOptions::default());
+    let b = m[0].as_ref().expect("the beam face is measured");
+    let bottom = b.evidence[1][0].edge_m.expect("an observed edge");
+    assert!((bottom - 2.75).abs() < 0.02, "{bottom}");
+}
