@@ -67,3 +67,21 @@ fn elements_that_did_not_move_stay_where_designed() {
         }
     }
 }
+
+/// Points shared out at a seam the scan cannot see are no edge: seed 63 (every storey 17.6 cm
+/// taller, beams 5 mm proud of the walls below them) measured 29 beam faces from the design
+/// seam, where matching split their points from the wall's, up to their raised tops: 18 cm
+/// too deep, 32 false alarms in all.
+#[test]
+#[ignore = "heavy: a scan of four million points; run with --release -- --ignored"]
+fn points_shared_out_at_an_unseen_seam_make_no_edge() {
+    let (case, report, _dir) = checked(63);
+    let s = score(&report, &case.truth);
+    assert!(
+        s.false_out.len() <= 3,
+        "seed 63 ({}): {} false alarms: {:?}",
+        case.change.what,
+        s.false_out.len(),
+        s.false_out
+    );
+}
