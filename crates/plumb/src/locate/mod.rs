@@ -28,7 +28,7 @@ use crate::spatial::Occupancy;
 use evidence::{absent_across, axis_share, explained, DesignFaces};
 use floors::with_floors_under;
 use rayon::prelude::*;
-use search::{coarse_candidates, element_samples, grid_best, refine, score};
+use search::{coarse_candidates, element_samples, grid_best, line_best, refine, score};
 
 /// Cell of the index of design faces, metres: about a column's width, so a query meets a few
 /// faces.
@@ -206,9 +206,10 @@ fn refined_candidates(
         .map(|c| {
             // The fine grid is flat a cell off a face, and the true place may lie
             // a coarse step from a candidate (its neighbours are suppressed):
-            // search that box in plan before descending.
-            let [rx, ry, _] = free(pinned, [0.12, 0.12, 0.0]);
+            // search that box in plan, then in height, before descending.
+            let [rx, ry, rz] = free(pinned, reach(0.12, opts));
             let c = grid_best(fine, samples, c, [rx, ry], 0.02);
+            let c = line_best(fine, samples, c, 2, rz, 0.02);
             refine(fine, samples, c, 0.02, free(pinned, reach(0.12, opts)))
         })
         .collect()

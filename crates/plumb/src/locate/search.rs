@@ -94,6 +94,31 @@ pub(super) fn grid_best(
     best.1
 }
 
+/// The best translation along axis `k` on a grid of `step` within `reach` of `centre` (the
+/// one nearest `centre` among ties). The fine grid is flat more than a cell off a face, so a
+/// descent started a coarse step above a slab that was built 13 cm lower never finds it:
+/// the level is searched outright, as the plan is by [`grid_best`].
+pub(super) fn line_best(
+    occ: &Occupancy,
+    samples: &[(Point3<f64>, [i8; 3])],
+    centre: Vector3<f64>,
+    k: usize,
+    reach: f64,
+    step: f64,
+) -> Vector3<f64> {
+    let n = (reach / step).round() as i64;
+    let mut best = (score(occ, samples, &centre), centre);
+    for i in -n..=n {
+        let mut t = centre;
+        t[k] += i as f64 * step;
+        let sc = score(occ, samples, &t);
+        if sc > best.0 || (sc == best.0 && (t - centre).norm() < (best.1 - centre).norm()) {
+            best = (sc, t);
+        }
+    }
+    best.1
+}
+
 /// The best few translations on the coarse grid within `reach` (per axis) of the design
 /// position (distinct by at least two steps).
 pub(super) fn coarse_candidates(

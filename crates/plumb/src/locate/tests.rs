@@ -259,3 +259,17 @@ fn a_beam_on_a_wider_wall_stands_on_no_floor_the_slab_over_it_raises() {
     let shifts = locate_elements(&surfaces, &cloud, 3, &LocateOptions::default());
     assert_eq!(shifts[b].shift, Vector3::zeros(), "{:?}", shifts[b].shift);
 }
+
+#[test]
+fn a_slab_built_lower_is_found_at_its_level() {
+    // The fine grid is flat more than a cell off a face: a slab between two coarse steps
+    // (8 cm apart) must be found by searching the level, not by descending from one. (At
+    // 3.38 m and 13.2 cm lower, the nearest coarse step that hits lies 5 cm off: ground seed 3.)
+    for dz in [-0.132, -0.14, -0.18, 0.15] {
+        let at = Vector3::new(0.0, 0.0, dz);
+        let (surfaces, cloud) = box_built_at([0.0, 0.0, 3.38], [6.0, 5.0, 3.66], at);
+        let shifts = locate_elements(&surfaces, &cloud, 1, &LocateOptions::default());
+        let s = &shifts[0];
+        assert!((s.shift - at).norm() < 0.02, "built {dz}: {s:?}");
+    }
+}
