@@ -32,25 +32,46 @@ pub fn write_las(
     }
     let header = header(positions, colors.is_some(), compress).map_err(|e| las_err(path, e))?;
     atomic_write_file(path, |file| {
-        let mut writer =
-            las::Writer::new(BufWriter::new(file), header).map_err(|e| las_err(path, e))?;
-        for (i, p) in positions.iter().enumerate() {
+        let mut inner = write_points(BufWriter::new(file), header, positions, colors)
+            .map_err(|e| las_err(path, e))?;
+        std::io::Write::flush(&mut inner).map_err(|e| Error::io(path, e))
+    })
+}
+
+/// Writes every point through a LAS writer on `sink` and closes it, returning the sink.
+fn write_points<W: 'static + std::io::Seek + std::io::Write + Send + Sync>(
+    sink: W,
+    header: las::Header,
+    positions: &[Point3<f64>],
+    colors: Option<&[[u8; 3]]>,
+) -> las::Result<W> {
+    let mut writer = las::Writer::new(sink, header)?;
+    let written = positions
+        .iter()
+        .enumerate()
+        .try_for_each(|(i, p)| {
             let color = colors
                 .and_then(|c| c.get(i))
                 .map(|&[r, g, b]| las::Color::new(r as u16 * 257, g as u16 * 257, b as u16 * 257));
-            let point = las::Point {
+            writer.write_point(las::Point {
                 x: p.x,
                 y: p.y,
                 z: p.z,
                 color,
                 ..las::Point::default()
-            };
-            writer.write_point(point).map_err(|e| las_err(path, e))?;
+            })
+        })
+        .and_then(|()| writer.close());
+    match written {
+        Ok(()) => writer.into_inner(),
+        Err(e) => {
+            // las-rs closes an unclosed writer again when it is dropped, and panics when that
+            // fails too (a full disk): the sink is given up instead, so a failed write stays
+            // an error. The caller removes the partial file.
+            std::mem::forget(writer);
+            Err(e)
         }
-        writer.close().map_err(|e| las_err(path, e))?;
-        let mut inner = writer.into_inner().map_err(|e| las_err(path, e))?;
-        std::io::Write::flush(&mut inner).map_err(|e| Error::io(path, e))
-    })
+    }
 }
 
 fn las_err(path: &Path, e: las::Error) -> Error {
@@ -81,4 +102,59 @@ fn header(positions: &[Point3<f64>], color: bool, compress: bool) -> las::Result
         z: t(2),
     };
     b.into_header()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::{Cursor, Seek, SeekFrom, Write};
+
+    /// A sink that takes `room` bytes, then fails like a full disk.
+    struct Full {
+        buf: Cursor<Vec<u8>>,
+        room: usize,
+    }
+
+    impl Write for Full {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            if self.buf.get_ref().len() + b.len() > self.room {
+                return Err(std::io::Error::new(std::io::ErrorKind::StorageFull, "full"));
+            }
+            self.buf.write(b)
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    impl Seek for Full {
+        fn seek(&mut self, to: SeekFrom) -> std::io::Result<u64> {
+            self.buf.seek(to)
+        }
+    }
+
+    #[test]
+    fn a_full_disk_is_an_error_not_a_panic() {
+        let pts: Vec<Point3<f64>> = (0..5000).map(|i| Point3::new(i as f64, 1.0, 2.0)).collect();
+        for compress in [false, true] {
+            let header = header(&pts, false, compress).unwrap();
+            // Past the header: in the points (LAS), in the compressed chunk at close (LAZ).
+            let sink = Full {
+                buf: Cursor::new(Vec::new()),
+                room: if compress { 500 } else { 4096 },
+            };
+            let r = write_points(sink, header, &pts, None);
+            assert!(
+                r.is_err(),
+                "compress {compress}: {:?}",
+                r.map(|s| s.buf.get_ref().len())
+            );
+        }
+        let header = header(&pts, false, false).unwrap();
+        let sink = Full {
+            buf: Cursor::new(Vec::new()),
+            room: usize::MAX,
+        };
+        assert!(write_points(sink, header, &pts, None).is_ok());
+    }
 }
