@@ -207,10 +207,10 @@ fn refined_candidates(
             // The fine grid is flat a cell off a face, and the true place may lie
             // a coarse step from a candidate (its neighbours are suppressed):
             // search that box in plan, then in height, before descending.
-            let [rx, ry, rz] = free(pinned, reach(0.12, opts));
-            let c = grid_best(fine, samples, c, [rx, ry], 0.02);
-            let c = line_best(fine, samples, c, 2, rz, 0.02);
-            refine(fine, samples, c, 0.02, free(pinned, reach(0.12, opts)))
+            let r = free(pinned, reach(0.12, opts));
+            let c = grid_best(fine, samples, c, [r[0], r[1]], 0.02);
+            let c = line_best(fine, samples, c, 2, r[2], 0.02);
+            refine(fine, samples, c, 0.02, r)
         })
         .collect()
 }

@@ -81,17 +81,9 @@ pub(super) fn grid_best(
     step: f64,
 ) -> Vector3<f64> {
     let n = reach.map(|r| (r / step).round() as i64);
-    let mut best = (score(occ, samples, &centre), centre);
-    for i in -n[0]..=n[0] {
-        for j in -n[1]..=n[1] {
-            let t = centre + Vector3::new(i as f64, j as f64, 0.0) * step;
-            let sc = score(occ, samples, &t);
-            if sc > best.0 || (sc == best.0 && (t - centre).norm() < (best.1 - centre).norm()) {
-                best = (sc, t);
-            }
-        }
-    }
-    best.1
+    let offsets = (-n[0]..=n[0])
+        .flat_map(|i| (-n[1]..=n[1]).map(move |j| Vector3::new(i as f64, j as f64, 0.0) * step));
+    best_of(occ, samples, centre, offsets)
 }
 
 /// The best translation along axis `k` on a grid of `step` within `reach` of `centre` (the
@@ -107,10 +99,20 @@ pub(super) fn line_best(
     step: f64,
 ) -> Vector3<f64> {
     let n = (reach / step).round() as i64;
+    let offsets = (-n..=n).map(|i| Vector3::ith(k, i as f64 * step));
+    best_of(occ, samples, centre, offsets)
+}
+
+/// The best of `centre` moved by each of `offsets` (the one nearest `centre` among ties).
+fn best_of(
+    occ: &Occupancy,
+    samples: &[(Point3<f64>, [i8; 3])],
+    centre: Vector3<f64>,
+    offsets: impl Iterator<Item = Vector3<f64>>,
+) -> Vector3<f64> {
     let mut best = (score(occ, samples, &centre), centre);
-    for i in -n..=n {
-        let mut t = centre;
-        t[k] += i as f64 * step;
+    for d in offsets {
+        let t = centre + d;
         let sc = score(occ, samples, &t);
         if sc > best.0 || (sc == best.0 && (t - centre).norm() < (best.1 - centre).norm()) {
             best = (sc, t);

@@ -90,6 +90,10 @@ fn last_row_gap(row: &[f64], h: f64, sparse: bool) -> f64 {
     h / (2.0 * (k as f64 + 1.0))
 }
 
+/// How far past an end the edge tests read, in point spacings: what lies there says whether
+/// the points stopped ([`stops_at`], and `EndContext::runs_on` for the whole cloud).
+pub(super) const EDGE_WINDOW_SPACINGS: f64 = 4.0;
+
 /// True when the points stop at `at` (outward along `axis`) and resume only farther out: in a
 /// quarter of the end bands or more some lie within four cells inside it, and in most of those
 /// none lies between one and a half and four cells past it.
@@ -110,9 +114,9 @@ pub(super) fn stops_at(
                 .filter(move |p| p[other] >= lo && p[other] < hi)
                 .map(move |p| sign * (p[axis] - at))
         };
-        if ds().any(|d| (-4.0 * h..=0.5 * h).contains(&d)) {
+        if ds().any(|d| (-EDGE_WINDOW_SPACINGS * h..=0.5 * h).contains(&d)) {
             near += 1;
-            if !ds().any(|d| d > 1.5 * h && d <= 4.0 * h) {
+            if !ds().any(|d| d > 1.5 * h && d <= EDGE_WINDOW_SPACINGS * h) {
                 stopped += 1;
             }
         }

@@ -2,7 +2,7 @@
 //! plane, with each end's uncertainty and the design-to-built map between the two passes.
 
 use super::bounds::Bounds;
-use super::edges::{observed_edge, stops_at};
+use super::edges::{observed_edge, stops_at, EDGE_WINDOW_SPACINGS};
 use super::end_model::{axis_point, EndInfo};
 use super::{EndEvidence, EndSource, MeasureOptions};
 use crate::cloud::PointCloud;
@@ -169,7 +169,7 @@ impl EndContext<'_> {
         let sign = if is_max { 1.0 } else { -1.0 };
         // Past the crease band a perpendicular neighbour's points could fill (see
         // CREASE_GAP_SPACINGS), and as deep as the edge window `stops_at` reads.
-        let (near, far) = (CREASE_GAP_SPACINGS * h, 4.0 * h);
+        let (near, far) = (CREASE_GAP_SPACINGS * h, EDGE_WINDOW_SPACINGS * h);
         let inside_depth = far - near;
         let (mut held, mut running) = (0usize, 0usize);
         for &(lo, hi) in bands {
@@ -195,23 +195,13 @@ impl EndContext<'_> {
     fn cloud_in_window(&self, axis: usize, across: (f64, f64), along: (f64, f64)) -> usize {
         let other = 1 - axis;
         let (a0, a1) = (along.0.min(along.1), along.0.max(along.1));
-        let mut q = [[0.0; 2]; 4];
-        for (k, (x, y)) in [
-            (a0, across.0),
-            (a0, across.1),
-            (a1, across.0),
-            (a1, across.1),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            q[k][axis] = x;
-            q[k][other] = y;
-        }
         let n = self.frame.normal.into_inner() * self.plane_tol;
         let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for c in q {
-            let p = self.frame.to_3d(&Point2::new(c[0], c[1]));
+        for (x, y) in [a0, a1]
+            .into_iter()
+            .flat_map(|x| [across.0, across.1].map(|y| (x, y)))
+        {
+            let p = self.frame.to_3d(&axis_point(axis, x, y));
             for p in [p + n, p - n] {
                 for d in 0..3 {
                     lo[d] = lo[d].min(p[d]);
