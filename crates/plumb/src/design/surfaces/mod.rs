@@ -138,7 +138,10 @@ pub fn visible_surfaces(design: &Design, opts: &SurfaceOptions) -> Vec<Surface> 
         cancel_internal_faces(&mut regions, opts);
         let mut surfaces = Vec::new();
         for reg in &regions {
-            let visible = open_tiny(&subtract_hidden(reg, ei, &solids, &tree, opts));
+            let visible = open_tiny(
+                &subtract_hidden(reg, ei, &solids, &tree, opts),
+                opts.min_area,
+            );
             for poly in visible.0 {
                 if let Some(s) = build_surface(&poly, reg, ei, &origin, opts) {
                     surfaces.push(s);

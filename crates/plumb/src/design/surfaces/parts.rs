@@ -11,11 +11,20 @@ use geo::{Area, Centroid, Coord, LineString, MultiPolygon, Polygon};
 /// two hidden sections touch along a line (a wall section against a column section), which would
 /// join parts that are not connected, e.g. a slab rim outside a wall to the room floor inside.
 /// Square (mitred) joins keep every corner, so dimensions move by well under a micrometre.
-pub(super) fn open_tiny(mp: &MultiPolygon<f64>) -> MultiPolygon<f64> {
+///
+/// Two clean-ups come first, because a plane hidden all but for hairline gaps between the faces
+/// over it is float noise the offset pays for (road.ifc's ditch under 7,560 terrain triangles:
+/// 18,656 parts, one a 0.6 m crumb of 32,801 vertices with a 40 nm median edge, 13 s):
+/// - parts under `min_area` are dropped: an opening only removes area, so nothing they become
+///   could pass `build_surface`'s own `min_area` test;
+/// - vertices within [`NOISE`] of the chord between their neighbours are dropped
+///   (Douglas-Peucker), a hundredth of the opening, as `drop_collinear` drops them afterwards.
+pub(super) fn open_tiny(mp: &MultiPolygon<f64>, min_area: f64) -> MultiPolygon<f64> {
     use geo::algorithm::buffer::{Buffer, BufferStyle, LineJoin};
     const D: f64 = 1e-5;
+    let mp = denoise(mp, min_area);
     if mp.0.is_empty() {
-        return mp.clone();
+        return mp;
     }
     let shrunk = mp.buffer_with_style(BufferStyle::new(-D).line_join(LineJoin::Miter(0.1)));
     let opened = shrunk.buffer_with_style(BufferStyle::new(D).line_join(LineJoin::Miter(0.1)));
@@ -34,6 +43,26 @@ pub(super) fn open_tiny(mp: &MultiPolygon<f64>) -> MultiPolygon<f64> {
             .collect(),
     )
 }
+
+/// The parts of at least `min_area`, their rings without vertices within [`NOISE`] of the
+/// chord between their neighbours, and without rings of fewer than three distinct points.
+fn denoise(mp: &MultiPolygon<f64>, min_area: f64) -> MultiPolygon<f64> {
+    use geo::Simplify;
+    MultiPolygon::new(
+        mp.0.iter()
+            .filter(|p| p.unsigned_area() >= min_area)
+            .map(|p| {
+                let (ext, holes) = p.simplify(NOISE).into_inner();
+                // i_overlay's offset indexes past the end of an empty ring.
+                Polygon::new(ext, holes.into_iter().filter(|h| h.0.len() >= 4).collect())
+            })
+            .filter(|p| p.exterior().0.len() >= 4)
+            .collect(),
+    )
+}
+
+/// Deviation from a straight edge that is float noise, m: 0.1 µm.
+const NOISE: f64 = 1e-7;
 
 /// The closed ring without vertices that lie within 0.1 µm of the line through their neighbours.
 fn drop_collinear(ring: &LineString<f64>) -> LineString<f64> {
@@ -54,7 +83,7 @@ fn drop_collinear(ring: &LineString<f64>) -> LineString<f64> {
             } else {
                 (ux * ux + uy * uy).sqrt()
             };
-            if off < 1e-7 {
+            if off < NOISE {
                 pts.remove(i);
                 changed = true;
                 break;
@@ -147,4 +176,51 @@ pub(super) fn build_surface(
         zone: None,
         zone_kind: None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ring(pts: &[(f64, f64)]) -> LineString<f64> {
+        LineString::from(pts.to_vec())
+    }
+
+    /// A 1 m square whose bottom edge is 20,000 vertices of 20 nm float jitter.
+    fn noisy_square() -> Polygon<f64> {
+        let mut pts = vec![(0.0, 0.0)];
+        for i in 1..20_000 {
+            let x = i as f64 / 20_000.0;
+            pts.push((x, if i % 2 == 0 { 2e-8 } else { -2e-8 }));
+        }
+        pts.extend([(1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (0.0, 0.0)]);
+        Polygon::new(ring(&pts), vec![])
+    }
+
+    #[test]
+    fn float_jitter_along_an_edge_never_reaches_the_offset() {
+        let mp = MultiPolygon::new(vec![noisy_square()]);
+        let clean = denoise(&mp, 1e-4);
+        let n = clean.0[0].exterior().0.len();
+        assert!(n <= 6, "{n} vertices of a square go to the offset");
+        let out = open_tiny(&mp, 1e-4);
+        assert_eq!(out.0.len(), 1);
+        assert!((out.unsigned_area() - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn parts_under_the_minimum_area_and_empty_rings_are_dropped() {
+        let crumb = Polygon::new(
+            ring(&[(2.0, 0.0), (2.005, 0.0), (2.005, 0.005), (2.0, 0.0)]),
+            vec![],
+        );
+        // i_overlay's offset would index into an empty ring past its end.
+        let degenerate_hole = Polygon::new(
+            ring(&[(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (0.0, 0.0)]),
+            vec![LineString::new(vec![]), ring(&[(0.5, 0.5), (0.5, 0.5)])],
+        );
+        let out = open_tiny(&MultiPolygon::new(vec![crumb, degenerate_hole]), 1e-4);
+        assert_eq!(out.0.len(), 1);
+        assert!((out.unsigned_area() - 1.0).abs() < 1e-6);
+    }
 }
