@@ -166,7 +166,7 @@ fn decode(path: &Path) -> Res<()> {
 
 fn voxel(path: &Path, cell: f64) -> Res<()> {
     let t = Instant::now();
-    let v = plumb::check::voxelise_scan(path, cell, &plumb::progress::Silent)?;
+    let v = plumb::check::voxelise_scan(path, cell, usize::MAX, &plumb::progress::Silent)?;
     println!(
         "RESULT stage=voxel points={} voxels={} secs={:.3}",
         v.points_read,

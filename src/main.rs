@@ -74,6 +74,10 @@ enum Cmd {
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+        /// Memory budget for the stages after the voxel grid, e.g. 1GiB, 800MiB, 2G (a bare
+        /// number is MiB): a denser scan is worked at a coarser voxel, which the report records.
+        #[arg(long, default_value = "1GiB", value_parser = parse_memory)]
+        memory: u64,
     },
     /// Print the evidence behind surfaces' verdicts from a saved report.json.
     Explain {
@@ -236,9 +240,11 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             explain,
             no_progress,
             threads,
+            memory,
         } => {
             set_threads(threads)?;
             let mut opts = CheckOptions::new(design, scan);
+            opts.memory_budget = memory;
             opts.zones = zones;
             opts.rules = resolve_rules(&rules)?;
             opts.voxel = voxel;
@@ -475,6 +481,39 @@ fn one_line(e: &anyhow::Error) -> String {
     line.replace('\n', " ")
 }
 
+/// Least `--memory` accepted: below it not even the design fits.
+const MIN_MEMORY: u64 = 64 << 20;
+
+/// `--memory`: a size with an optional unit (KiB, MiB, GiB, TiB; K, M, G, T are the same
+/// binary units; B for bytes); a bare number is MiB.
+fn parse_memory(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    let split = t
+        .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .unwrap_or(t.len());
+    let (num, unit) = t.split_at(split);
+    let value: f64 = num
+        .parse()
+        .map_err(|_| format!("'{s}' is not a size such as 1GiB or 800MiB"))?;
+    let shift = match unit.trim().to_ascii_lowercase().as_str() {
+        "" | "m" | "mb" | "mib" => 20,
+        "b" => 0,
+        "k" | "kb" | "kib" => 10,
+        "g" | "gb" | "gib" => 30,
+        "t" | "tb" | "tib" => 40,
+        u => {
+            return Err(format!(
+                "unknown unit '{u}' in '{s}' (use KiB, MiB, GiB or TiB)"
+            ))
+        }
+    };
+    let bytes = value * (1u64 << shift) as f64;
+    if !(bytes.is_finite() && bytes >= MIN_MEMORY as f64 && bytes < u64::MAX as f64) {
+        return Err(format!("'{s}': the budget must be at least 64 MiB"));
+    }
+    Ok(bytes as u64)
+}
+
 fn resolve_rules(name: &str) -> anyhow::Result<Rules> {
     Ok(Rules::resolve(name)?)
 }
@@ -497,7 +536,18 @@ fn print_summary(o: &check::CheckOutcome, out: &std::path::Path) {
         .iter()
         .map(|(n, t)| format!("{n} {t:.2}s"))
         .collect();
-    outln!("stages: {}", times.join(", "));
+    let res = &r.processing.resolution;
+    let voxels = if res.voxel_m > res.requested_voxel_m {
+        format!(
+            "{:.1} cm voxels, coarsened from {:.1} cm for the {} MiB budget",
+            res.voxel_m * 100.0,
+            res.requested_voxel_m * 100.0,
+            res.memory_budget_mib
+        )
+    } else {
+        format!("{:.1} cm voxels", res.voxel_m * 100.0)
+    };
+    outln!("stages ({voxels}): {}", times.join(", "));
     let word = match s.verdict {
         CheckVerdict::Compliant => "COMPLIANT",
         CheckVerdict::OutOfLimits => "OUT OF LIMITS",
@@ -621,6 +671,17 @@ impl Progress for Bars {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn memory_sizes_read_with_binary_units() {
+        assert_eq!(parse_memory("1GiB"), Ok(1 << 30));
+        assert_eq!(parse_memory("800"), Ok(800 << 20));
+        assert_eq!(parse_memory("1.5g"), Ok(3 << 29));
+        assert_eq!(parse_memory("512 MiB"), Ok(512 << 20));
+        assert!(parse_memory("12 parsecs").is_err());
+        assert!(parse_memory("1KiB").is_err(), "under the 64 MiB floor");
+        assert!(parse_memory("").is_err());
+    }
 
     #[test]
     fn rates_and_counts_read_in_human_units() {

@@ -169,3 +169,59 @@ fn e57_samples_read_with_the_counts_their_headers_state() {
         assert_eq!(pts.len() as u64, records, "{name}");
     }
 }
+
+#[test]
+fn a_scan_over_the_memory_budget_is_worked_coarser_with_the_same_verdict() {
+    let dir = tempfile::tempdir().unwrap();
+    let scan = ScanOptions {
+        seed: 7,
+        target_points: 600_000,
+        ..ScanOptions::default()
+    };
+    let files = write_case(
+        dir.path(),
+        &thesis_case(0),
+        &Pose::georeferenced(),
+        ScanKind::Las,
+        &scan,
+    )
+    .unwrap();
+    let mut opts = CheckOptions::new(&files.design, &files.scan);
+    opts.zones = Some(files.zones.clone());
+    let fine = check(&opts, &plumb::progress::Silent).unwrap().report;
+    let res = fine.processing.resolution;
+    assert!(!res.coarsened(), "{res:?}");
+    // A budget for a third of the points the 2 cm grid leaves.
+    let limit = res.points / 3;
+    opts.memory_budget = limit * plumb::clean::resolution::BYTES_PER_POINT;
+    let coarse = check(&opts, &plumb::progress::Silent).unwrap().report;
+    let res = coarse.processing.resolution;
+    assert!(res.coarsened() && res.points <= limit, "{res:?}");
+    eprintln!(
+        "2 cm: {} points, {} matched, {:?}; {:.4} m: {} points, {} matched, {:?}",
+        fine.processing.resolution.points,
+        fine.summary.matched,
+        fine.summary.verdict,
+        res.voxel_m,
+        res.points,
+        coarse.summary.matched,
+        coarse.summary.verdict
+    );
+    assert_eq!(coarse.processing.voxel_m, res.voxel_m);
+    assert_eq!(
+        coarse.scan.points_used,
+        res.points - coarse.processing.outliers_removed
+    );
+    assert_eq!(
+        coarse.summary.verdict, fine.summary.verdict,
+        "{}",
+        coarse.summary.reason
+    );
+    assert!(
+        coarse.summary.matched * 10 >= fine.summary.matched * 9,
+        "matched {} at {} m against {} at 2 cm",
+        coarse.summary.matched,
+        res.voxel_m,
+        fine.summary.matched
+    );
+}

@@ -13,6 +13,7 @@ pub use design::{prepare_design, read_design, PreparedDesign};
 pub use out::{check_inputs, prepare_out, write_outputs};
 pub use scan::{voxelise_scan, VoxelisedScan, READ_CHUNK};
 
+use crate::clean::resolution::WorkingResolution;
 use crate::cloud::PointCloud;
 use crate::design::{measurable, Design, Surface};
 use crate::error::{Error, Result};
@@ -45,6 +46,9 @@ pub struct CheckOptions {
     pub scan_in_design_frame: bool,
     /// The part of the design the verdict is about (`--scope`); the whole design by default.
     pub scope: Scope,
+    /// Memory budget for the stages after the voxel grid, bytes (`--memory`): a scan that
+    /// would need more is worked at a coarser voxel ([`crate::clean::resolution`]).
+    pub memory_budget: u64,
 }
 
 impl CheckOptions {
@@ -58,9 +62,13 @@ impl CheckOptions {
             voxel: 0.02,
             scan_in_design_frame: false,
             scope: Scope::default(),
+            memory_budget: DEFAULT_MEMORY_BUDGET,
         }
     }
 }
+
+/// The default `--memory`: 1 GiB, what a site laptop spares beside the viewer it runs.
+pub const DEFAULT_MEMORY_BUDGET: u64 = 1 << 30;
 
 /// A finished check: the report and how long each stage took (timings stay out of the report
 /// so that it is byte-identical across runs and thread counts), plus what the file reports
@@ -103,6 +111,13 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
     }
     let mut clock = StageClock::new(progress);
     let (design, scan) = read_inputs(opts, &mut clock)?;
+    let resolution = working_resolution(opts, &scan, clock.progress());
+    // Every stage from here on works at the working voxel.
+    let working = CheckOptions {
+        voxel: resolution.voxel_m,
+        ..opts.clone()
+    };
+    let opts = &working;
     let (cloud, clean_stats) = clock.run("clean", Some(scan.cloud.len() as u64), || {
         let copts = crate::clean::CleanOptions {
             voxel: opts.voxel,
@@ -172,6 +187,7 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         points_read: scan.points_read,
         outliers_removed: clean_stats.removed_outliers as u64,
         mesh_repair: scan.mesh_repair,
+        resolution,
     };
     let report = assemble_report(opts, &design, &reg, &placed, judged, &assigned, counts);
     Ok(CheckOutcome {
@@ -183,6 +199,30 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         deviations,
         skipped: design.skipped,
     })
+}
+
+/// The resolution the grid worked the scan at within the memory budget; said when coarser
+/// than asked.
+fn working_resolution(
+    opts: &CheckOptions,
+    scan: &VoxelisedScan,
+    progress: &dyn Progress,
+) -> WorkingResolution {
+    let resolution = WorkingResolution::new(
+        opts.voxel,
+        opts.memory_budget,
+        scan.voxel,
+        scan.cloud.len() as u64,
+    );
+    if resolution.coarsened() {
+        progress.note(&format!(
+            "working resolution {:.1} cm: the scan at {:.1} cm exceeds the {} MiB budget",
+            resolution.voxel_m * 100.0,
+            opts.voxel * 100.0,
+            resolution.memory_budget_mib
+        ));
+    }
+    resolution
 }
 
 /// Registers the cleaned scan onto the design surfaces a station can see: a buried footing's
@@ -214,6 +254,8 @@ fn read_inputs(
     clock: &mut StageClock<'_>,
 ) -> Result<(PreparedDesign, VoxelisedScan)> {
     let progress = clock.progress();
+    let max_voxels = usize::try_from(crate::clean::resolution::max_points(opts.memory_budget))
+        .unwrap_or(usize::MAX);
     let t0 = Instant::now();
     let prepare = || {
         let t = Instant::now();
@@ -222,7 +264,7 @@ fn read_inputs(
     let (design, scan) = if rayon::current_num_threads() > 1 {
         std::thread::scope(|s| {
             let d = s.spawn(prepare);
-            let scan = voxelise_scan(&opts.scan, opts.voxel, progress);
+            let scan = voxelise_scan(&opts.scan, opts.voxel, max_voxels, progress);
             let design = d
                 .join()
                 .unwrap_or_else(|_| Err(Error::Usage("design preparation failed".into())));
@@ -230,7 +272,10 @@ fn read_inputs(
         })
     } else {
         let design = prepare();
-        (design, voxelise_scan(&opts.scan, opts.voxel, progress))
+        (
+            design,
+            voxelise_scan(&opts.scan, opts.voxel, max_voxels, progress),
+        )
     };
     let (design, t_design) = design?;
     check_scope(&opts.scope, &design)?;
@@ -289,6 +334,7 @@ struct Counts {
     points_read: u64,
     outliers_removed: u64,
     mesh_repair: Option<String>,
+    resolution: WorkingResolution,
 }
 
 /// The report of a finished check, from what the stages computed.
@@ -337,6 +383,7 @@ fn assemble_report(
             outliers_removed: counts.outliers_removed,
             regions: placed.regions.len(),
             scan_mesh_repair: counts.mesh_repair,
+            resolution: counts.resolution,
         },
     }
 }

@@ -15,6 +15,9 @@ use std::path::Path;
 pub struct VoxelisedScan {
     /// Voxel centroids.
     pub cloud: PointCloud,
+    /// The voxel edge they are of, metres: the one asked for, or a coarser one when the grid
+    /// reached its voxel cap.
+    pub voxel: f64,
     /// Points read (or sampled on a mesh scan).
     pub points_read: u64,
     /// Repair summary when the scan was a mesh.
@@ -33,9 +36,15 @@ const CHUNKS_IN_FLIGHT: usize = 3;
 /// With more than one rayon thread the reader decodes on this thread while another voxelises
 /// (chunks go over a bounded channel and their buffers come back over a return channel);
 /// with one thread both run here, one chunk after the other. The grid sees the chunks in file
-/// order either way, so the result does not depend on the thread count.
-pub fn voxelise_scan(path: &Path, voxel: f64, progress: &dyn Progress) -> Result<VoxelisedScan> {
-    let mut grid = crate::clean::voxel::VoxelGrid::new(voxel);
+/// order either way, so the result does not depend on the thread count. The grid holds at most
+/// `max_voxels` voxels ([`VoxelGrid::with_max_voxels`]).
+pub fn voxelise_scan(
+    path: &Path,
+    voxel: f64,
+    max_voxels: usize,
+    progress: &dyn Progress,
+) -> Result<VoxelisedScan> {
+    let mut grid = VoxelGrid::new(voxel).with_max_voxels(max_voxels);
     let mut mesh_repair = None;
     let points_read = match read::open_scan(path)? {
         Scan::Points(mut src) => {
@@ -67,6 +76,7 @@ pub fn voxelise_scan(path: &Path, voxel: f64, progress: &dyn Progress) -> Result
         return Err(Error::unusable(path, "the scan has no points"));
     }
     Ok(VoxelisedScan {
+        voxel: grid.cell(),
         cloud: grid.finish(),
         points_read,
         mesh_repair,

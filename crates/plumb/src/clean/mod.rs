@@ -1,10 +1,13 @@
 //! Scan cleaning: voxel downsampling, statistical outlier removal, normals.
 //!
 //! [`voxel::VoxelGrid`] is the streaming stage (fed chunk by chunk while the scan is read);
-//! [`clean`] runs the whole-cloud stages on its output.
+//! capped ([`VoxelGrid::with_max_voxels`]), it coarsens as it fills when the stages after it
+//! would not fit the memory budget ([`resolution`]); [`clean`] runs the whole-cloud stages on
+//! its output.
 
 pub mod normals;
 pub mod outliers;
+pub mod resolution;
 pub mod voxel;
 
 pub use voxel::VoxelGrid;

@@ -251,6 +251,15 @@ fn shard_of(w: u64, shards: usize) -> usize {
     ((w.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> 32) as usize) % shards.max(1)
 }
 
+/// Coarsest cell a capped grid grows to, metres: the check's own limit on `--voxel`.
+pub const MAX_CELL: f64 = 0.5;
+
+/// Share of its voxel cap that a capped grid coarsens to: high enough that the cell ends
+/// within about 8 % of the finest that fits (on surfaces the count falls as the cell squared),
+/// low enough that a scan still streaming in does not make it coarsen at every chunk (each
+/// time sorts every voxel: on the road pair, from 2 to 3.9 cm, 3.4 s of a 10.4 s read).
+const LAND: f64 = 0.85;
+
 /// Chunks smaller than this are added on the calling thread.
 const PARALLEL_MIN: usize = 4096;
 
@@ -263,6 +272,7 @@ const PARALLEL_MIN: usize = 4096;
 #[derive(Debug, Clone)]
 pub struct VoxelGrid {
     cell: f64,
+    max_voxels: usize,
     frame: Option<LocalFrame>,
     near: Vec<Table>,
     far: HashMap<VoxelKey, Acc, KeyBuild>,
@@ -280,6 +290,7 @@ impl VoxelGrid {
         };
         VoxelGrid {
             cell,
+            max_voxels: usize::MAX,
             frame: None,
             near: (0..rayon::current_num_threads().clamp(1, 16))
                 .map(|_| Table::default())
@@ -290,8 +301,66 @@ impl VoxelGrid {
         }
     }
 
+    /// The same grid, which coarsens its cell whenever a chunk leaves it with more than
+    /// `max_voxels` voxels (up to [`MAX_CELL`]): its memory then stays bounded on a site of any
+    /// size and density, and the cloud it leaves fits the stages after it.
+    pub fn with_max_voxels(mut self, max_voxels: usize) -> Self {
+        self.max_voxels = max_voxels.max(1);
+        self
+    }
+
+    /// The cell edge, metres (the one asked for, or larger once the grid has coarsened).
+    pub fn cell(&self) -> f64 {
+        self.cell
+    }
+
     /// Adds a chunk of world-coordinate points; the first finite point fixes the local origin.
     pub fn add_chunk(&mut self, chunk: &PointChunk) {
+        self.add_chunk_uncapped(chunk);
+        // Checked between chunks only, which the reader cuts the same way for any thread count.
+        while self.voxels() > self.max_voxels && self.cell < MAX_CELL {
+            self.coarsen();
+        }
+    }
+
+    /// Re-grids at a coarser cell, chosen so that about [`LAND`] of `max_voxels` remain (a
+    /// surface's voxels fall as the cell squared): each voxel's sums move to the coarse voxel
+    /// that holds its centroid, merged in key order so that the sums do not depend on how the
+    /// keys were sharded. A point thus lands at most one fine cell from where a direct grid of
+    /// the coarse cell would put it.
+    fn coarsen(&mut self) {
+        let n = self.voxels() as f64;
+        let grow = (n / (LAND * self.max_voxels as f64)).sqrt().max(1.01);
+        let cell = ((self.cell * grow * 1e4).ceil() / 1e4).min(MAX_CELL);
+        let new_key = |a: &Acc| key_of(&(a.sum / f64::from(a.count)), cell);
+        let shards = self.near.len();
+        // Keys computed once and compared as words: the sort is most of a coarsening's cost.
+        let mut near: Vec<(u64, u64, Acc)> = Vec::with_capacity(self.voxels());
+        let mut far: Vec<(VoxelKey, VoxelKey, Acc)> =
+            self.far.drain().map(|(k, a)| (new_key(&a), k, a)).collect();
+        // Each table is freed as soon as it is copied out.
+        for table in std::mem::take(&mut self.near) {
+            for (w, a) in table.iter() {
+                match pack(&new_key(a)) {
+                    Some(nw) => near.push((nw, w, *a)),
+                    None => far.push((new_key(a), unpack(w), *a)),
+                }
+            }
+        }
+        near.sort_unstable_by_key(|&(nw, w, _)| (nw, w));
+        far.sort_unstable_by_key(|&(nk, k, _)| (nk, k));
+        self.near = (0..shards).map(|_| Table::default()).collect();
+        self.cell = cell;
+        let merged = (near.into_iter().map(|(nw, _, a)| (unpack(nw), a)))
+            .chain(far.into_iter().map(|(nk, _, a)| (nk, a)));
+        for (k, a) in merged {
+            let acc = self.acc_mut(k);
+            acc.sum += a.sum;
+            acc.count += a.count;
+        }
+    }
+
+    fn add_chunk_uncapped(&mut self, chunk: &PointChunk) {
         let first = chunk
             .positions
             .iter()
@@ -365,16 +434,20 @@ impl VoxelGrid {
         }
         let frame = *self.frame.get_or_insert(LocalFrame { origin: p.coords });
         let l = frame.to_local(p).coords;
-        let key = key_of(&l, self.cell);
+        let acc = self.acc_mut(key_of(&l, self.cell));
+        acc.sum += l;
+        acc.count += 1;
+    }
+
+    /// The sums of voxel `key`, inserted empty when new.
+    fn acc_mut(&mut self, key: VoxelKey) -> &mut Acc {
         let shards = self.near.len();
         let packed = pack(&key).map(|w| (w, shard_of(w, shards)));
         // `new` makes at least one shard, so the far map only ever takes unpackable keys.
-        let acc = match packed.and_then(|(w, s)| Some((w, self.near.get_mut(s)?))) {
+        match packed.and_then(|(w, s)| Some((w, self.near.get_mut(s)?))) {
             Some((w, map)) => map.entry(w),
             None => self.far.entry(key).or_insert(Acc::EMPTY),
-        };
-        acc.sum += l;
-        acc.count += 1;
+        }
     }
 
     /// Points offered so far (finite or not).
@@ -646,5 +719,61 @@ mod tests {
         assert_eq!(a.len(), b.len());
         assert!(a.len() > 100);
         assert_eq!(a.positions, b.positions);
+    }
+
+    /// 200,000 points on a 20 x 10 m slope, 1 cm apart, georeferenced.
+    fn slope() -> Vec<[f64; 3]> {
+        (0..200_000)
+            .map(|i| {
+                let (x, y) = ((i % 2000) as f64 * 0.01, (i / 2000) as f64 * 0.1);
+                [5e5 + x, 4e6 + y, 12.0 + 0.3 * x]
+            })
+            .collect()
+    }
+
+    fn capped(pts: &[[f64; 3]], cell: f64, max: usize) -> VoxelGrid {
+        let mut g = VoxelGrid::new(cell).with_max_voxels(max);
+        for c in pts.chunks(20_000) {
+            g.add_chunk(&chunk(c));
+        }
+        g
+    }
+
+    #[test]
+    fn a_capped_grid_coarsens_to_fit_and_keeps_the_surface() {
+        let pts = slope();
+        let fine = capped(&pts, 0.02, usize::MAX).voxels();
+        let g = capped(&pts, 0.02, fine / 3);
+        let (cell, n) = (g.cell(), g.voxels());
+        assert!(n <= fine / 3 && n >= fine / 6, "{n} voxels of {fine}");
+        // Not much coarser than the grid that fits: a direct grid at 80 % of the cell would not.
+        assert!(cell > 0.02 && capped(&pts, cell * 0.8, usize::MAX).voxels() > n);
+        // Whole fine voxels move, never split, so it leaves fewer than a direct grid: here,
+        // rows 10 cm apart coarsened four times, a fifth fewer.
+        let direct = capped(&pts, cell, usize::MAX).voxels();
+        assert!(
+            n <= direct && n * 10 > direct * 7,
+            "{n} voxels, {direct} in a direct grid"
+        );
+        let c = g.finish();
+        for p in &c.positions {
+            // Local frame: the first point (x = 5e5, z = 12) is the origin.
+            assert!((p.z - 0.3 * p.x).abs() < 1e-9, "{p}");
+        }
+    }
+
+    #[test]
+    fn a_capped_grid_does_not_depend_on_the_thread_count() {
+        let pts = slope();
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| capped(&pts, 0.01, 40_000).finish())
+        };
+        let (one, three) = (run(1), run(3));
+        assert!(one.len() > 1000);
+        assert_eq!(one.positions, three.positions);
     }
 }

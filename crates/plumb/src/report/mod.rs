@@ -372,7 +372,7 @@ impl RulesInfo {
 /// What the stages did, for the record.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct ProcessingInfo {
-    /// Voxel size used, metres.
+    /// Voxel size the stages after the voxel grid worked at, metres (the working resolution).
     pub voxel_m: f64,
     /// Points removed as statistical outliers.
     pub outliers_removed: u64,
@@ -381,6 +381,8 @@ pub struct ProcessingInfo {
     /// Mesh repair summary for a mesh scan.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub scan_mesh_repair: Option<String>,
+    /// The voxel asked for, the memory budget, and what the budget made of them.
+    pub resolution: crate::clean::resolution::WorkingResolution,
 }
 
 /// What the report files are drawn from.
