@@ -39,9 +39,11 @@ enum Cmd {
         /// As-designed model: .obj (one group per element) or .ifc.
         #[arg(long)]
         design: PathBuf,
-        /// As-built capture: .las .laz .ply .e57 .xyz .txt point clouds, or .obj/.ply meshes.
-        #[arg(long)]
-        scan: PathBuf,
+        /// As-built capture: .las .laz .ply .e57 .xyz .txt point clouds, or .obj/.ply meshes;
+        /// several files or folders (`--scan a.laz b.laz`, or repeated) are the stations of one
+        /// survey, already registered to each other, streamed into one grid.
+        #[arg(long, num_args = 1.., required = true)]
+        scan: Vec<PathBuf>,
         /// Output directory for report.json, surfaces.csv and the other reports.
         #[arg(long)]
         out: PathBuf,
@@ -243,7 +245,10 @@ fn run(cmd: Cmd) -> anyhow::Result<u8> {
             memory,
         } => {
             set_threads(threads)?;
-            let mut opts = CheckOptions::new(design, scan);
+            let mut scans = scan.into_iter();
+            let first = scans.next().unwrap_or_default();
+            let mut opts = CheckOptions::new(design, first);
+            opts.more_scans = scans.collect();
             opts.memory_budget = memory;
             opts.zones = zones;
             opts.rules = resolve_rules(&rules)?;

@@ -92,6 +92,16 @@ fn malformed_scans_exit_2_with_one_line() {
     }
     let missing = d.path().join("missing.laz");
     assert_rejected(&design, &missing, &missing);
+    // A folder of stations: none at all, or one bad among good ones, which is named.
+    let empty = d.path().join("no-stations");
+    fs::create_dir(&empty).unwrap();
+    write(&empty, "readme.md", b"not a scan");
+    assert_rejected(&design, &empty, &empty);
+    let stations = d.path().join("stations");
+    fs::create_dir(&stations).unwrap();
+    fs::copy(good_las(d.path()), stations.join("a.las")).unwrap();
+    let bad = write(&stations, "b.las", &las[..las.len() / 2]);
+    assert_rejected(&design, &stations, &bad);
 }
 
 #[test]

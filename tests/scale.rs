@@ -225,3 +225,89 @@ fn a_scan_over_the_memory_budget_is_worked_coarser_with_the_same_verdict() {
         fine.summary.matched
     );
 }
+
+/// All points of a scan file, in file order.
+fn read_all(path: &Path) -> Vec<plumb::geom::Point3<f64>> {
+    let Scan::Points(mut src) = read::open_scan(path).unwrap() else {
+        panic!("{} opened as a mesh", path.display());
+    };
+    let mut chunk = plumb::cloud::PointChunk::default();
+    let mut all = Vec::new();
+    while src.read_chunk(100_000, &mut chunk).unwrap() > 0 {
+        all.append(&mut chunk.positions);
+        chunk.clear();
+    }
+    all
+}
+
+fn check_json(files: &CaseFiles, scans: &[&Path], out: &Path, threads: &str) -> serde_json::Value {
+    let mut cmd = Command::cargo_bin("plumb").unwrap();
+    cmd.args(["check", "--no-progress", "--threads", threads, "--design"])
+        .arg(&files.design)
+        .arg("--zones")
+        .arg(&files.zones)
+        .arg("--out")
+        .arg(out)
+        .arg("--scan");
+    cmd.args(scans).assert().code(predicates::ord::lt(2));
+    serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn stations_in_separate_files_check_as_the_one_scan_they_make() {
+    let dir = tempfile::tempdir().unwrap();
+    let files = georeferenced_case(&dir.path().join("case"), ScanKind::Las, 400_000);
+    let all = read_all(&files.scan);
+    // The reference is rewritten by the same writer as the stations, so that every point
+    // is quantised alike.
+    let (one, stations) = (dir.path().join("all.las"), dir.path().join("stations"));
+    std::fs::create_dir(&stations).unwrap();
+    let half = all.len() / 2;
+    plumb::write::las::write_las(&one, &all, None, false).unwrap();
+    plumb::write::las::write_las(&stations.join("a.las"), &all[..half], None, false).unwrap();
+    plumb::write::las::write_las(&stations.join("b.laz"), &all[half..], None, true).unwrap();
+    std::fs::write(stations.join("notes.txt.bak"), "not a scan").unwrap();
+
+    let whole = check_json(&files, &[&one], &dir.path().join("o1"), "2");
+    let folder = check_json(&files, &[&stations], &dir.path().join("o2"), "2");
+    let listed = files_listed(&folder);
+    assert_eq!(
+        listed,
+        vec![
+            ("a.las".to_string(), half as u64),
+            ("b.laz".into(), (all.len() - half) as u64)
+        ]
+    );
+    assert_eq!(folder["scan"]["points_read"], whole["scan"]["points_read"]);
+    assert!(whole["scan"].get("files").is_none());
+    assert!(whole["summary"]["matched"].as_u64().unwrap() > 10);
+    // The same points in the same order: the same grid, so the same check.
+    assert_eq!(folder["surfaces"], whole["surfaces"]);
+    assert_eq!(folder["summary"], whole["summary"]);
+
+    let (a, b) = (stations.join("a.las"), stations.join("b.laz"));
+    let t1 = check_json(&files, &[&a, &b], &dir.path().join("t1"), "1");
+    check_json(&files, &[&a, &b], &dir.path().join("t2"), "2");
+    assert_eq!(
+        std::fs::read(dir.path().join("t1/report.json")).unwrap(),
+        std::fs::read(dir.path().join("t2/report.json")).unwrap(),
+        "report.json differs between --threads 1 and --threads 2 with two station files"
+    );
+    assert_eq!(t1["surfaces"], whole["surfaces"]);
+}
+
+/// The `scan.files` of a report: file names and points read.
+fn files_listed(report: &serde_json::Value) -> Vec<(String, u64)> {
+    report["scan"]["files"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|f| {
+                    let p = Path::new(f["path"].as_str().unwrap());
+                    let name = p.file_name().unwrap().to_string_lossy().into_owned();
+                    (name, f["points_read"].as_u64().unwrap())
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}

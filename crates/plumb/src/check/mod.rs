@@ -10,8 +10,8 @@ mod out;
 mod scan;
 
 pub use design::{prepare_design, read_design, PreparedDesign};
-pub use out::{check_inputs, prepare_out, write_outputs};
-pub use scan::{voxelise_scan, VoxelisedScan, READ_CHUNK};
+pub use out::{check_inputs, prepare_out, scan_files, write_outputs};
+pub use scan::{voxelise_scan, voxelise_scans, VoxelisedScan, READ_CHUNK};
 
 use crate::clean::resolution::WorkingResolution;
 use crate::cloud::PointCloud;
@@ -32,8 +32,11 @@ use std::time::Instant;
 pub struct CheckOptions {
     /// The as-designed model: `.obj` (one group per element) or `.ifc`.
     pub design: PathBuf,
-    /// The as-built capture.
+    /// The as-built capture: a file, or a folder of station files.
     pub scan: PathBuf,
+    /// Further station files or folders, streamed after `scan` into the same voxel grid: the
+    /// stations of one survey, already registered to each other.
+    pub more_scans: Vec<PathBuf>,
     /// Optional zone model (`.obj` with `z_ext*`/`z_in*` groups).
     pub zones: Option<PathBuf>,
     /// Tolerance rules.
@@ -57,6 +60,7 @@ impl CheckOptions {
         CheckOptions {
             design: design.into(),
             scan: scan.into(),
+            more_scans: Vec::new(),
             zones: None,
             rules: Rules::greek_nok(),
             voxel: 0.02,
@@ -188,6 +192,7 @@ pub fn check(opts: &CheckOptions, progress: &dyn Progress) -> Result<CheckOutcom
         outliers_removed: clean_stats.removed_outliers as u64,
         mesh_repair: scan.mesh_repair,
         resolution,
+        files: scan.files,
     };
     let report = assemble_report(opts, &design, &reg, &placed, judged, &assigned, counts);
     Ok(CheckOutcome {
@@ -254,6 +259,7 @@ fn read_inputs(
     clock: &mut StageClock<'_>,
 ) -> Result<(PreparedDesign, VoxelisedScan)> {
     let progress = clock.progress();
+    let files = scan_files(opts)?;
     let max_voxels = usize::try_from(crate::clean::resolution::max_points(opts.memory_budget))
         .unwrap_or(usize::MAX);
     let t0 = Instant::now();
@@ -264,7 +270,7 @@ fn read_inputs(
     let (design, scan) = if rayon::current_num_threads() > 1 {
         std::thread::scope(|s| {
             let d = s.spawn(prepare);
-            let scan = voxelise_scan(&opts.scan, opts.voxel, max_voxels, progress);
+            let scan = voxelise_scans(&files, opts.voxel, max_voxels, progress);
             let design = d
                 .join()
                 .unwrap_or_else(|_| Err(Error::Usage("design preparation failed".into())));
@@ -274,7 +280,7 @@ fn read_inputs(
         let design = prepare();
         (
             design,
-            voxelise_scan(&opts.scan, opts.voxel, max_voxels, progress),
+            voxelise_scans(&files, opts.voxel, max_voxels, progress),
         )
     };
     let (design, t_design) = design?;
@@ -335,6 +341,7 @@ struct Counts {
     outliers_removed: u64,
     mesh_repair: Option<String>,
     resolution: WorkingResolution,
+    files: Vec<(PathBuf, u64)>,
 }
 
 /// The report of a finished check, from what the stages computed.
@@ -366,6 +373,16 @@ fn assemble_report(
             path: opts.scan.display().to_string(),
             points_read: counts.points_read,
             points_used: placed.registered.len() as u64,
+            files: if counts.files.len() > 1 {
+                (counts.files.iter())
+                    .map(|(p, n)| report::ScanFileInfo {
+                        path: p.display().to_string(),
+                        points_read: *n,
+                    })
+                    .collect()
+            } else {
+                Vec::new()
+            },
         },
         registration: report::RegistrationInfo {
             // Full precision: the rotation applies to georeferenced scan coordinates (~10^6 m),

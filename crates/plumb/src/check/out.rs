@@ -4,7 +4,7 @@
 use super::{CheckOptions, CheckOutcome};
 use crate::error::{Error, Result};
 use crate::report;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Prefix of the staging folders inside `--out`; the writing process's id follows it, so that a
 /// later run can tell a folder left by a killed run from one that a live run is filling.
@@ -68,14 +68,45 @@ fn staging_is_stale(rest: &str, entry: &std::fs::DirEntry) -> bool {
 /// Fails, naming the file, when an input cannot be read; runs before any stage so that a
 /// missing file is reported at once (metadata only: a FIFO is not opened here).
 pub fn check_inputs(opts: &CheckOptions) -> Result<()> {
-    let inputs = [Some(&opts.design), Some(&opts.scan), opts.zones.as_ref()];
+    let inputs = [Some(&opts.design), opts.zones.as_ref()];
     for p in inputs.into_iter().flatten() {
         let m = std::fs::metadata(p).map_err(|e| Error::io(p, e))?;
         if m.is_dir() {
             return Err(Error::input(p, None, "is a directory, not a file"));
         }
     }
-    Ok(())
+    scan_files(opts).map(|_| ())
+}
+
+/// The scan files to stream, in order: `scan` and then `more_scans`, each folder replaced by
+/// the scan files in it (by extension, sorted by name; not its subfolders).
+pub fn scan_files(opts: &CheckOptions) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    for p in std::iter::once(&opts.scan).chain(&opts.more_scans) {
+        let m = std::fs::metadata(p).map_err(|e| Error::io(p, e))?;
+        if !m.is_dir() {
+            files.push(p.clone());
+            continue;
+        }
+        let mut inside: Vec<PathBuf> = std::fs::read_dir(p)
+            .map_err(|e| Error::io(p, e))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|f| f.is_file() && crate::read::is_scan_extension(f))
+            .collect();
+        if inside.is_empty() {
+            return Err(Error::input(
+                p,
+                None,
+                format!(
+                    "is a folder with no scan files ({})",
+                    crate::read::SCAN_EXTENSIONS
+                ),
+            ));
+        }
+        inside.sort();
+        files.extend(inside);
+    }
+    Ok(files)
 }
 
 /// Writes every report file into `out` (created if missing): `report.json`, `surfaces.csv`,

@@ -8,7 +8,7 @@ use crate::mesh::Mesh;
 use crate::progress::Progress;
 use crate::read::{self, Scan};
 use crossbeam::channel::{bounded, Receiver, Sender};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The scan, streamed through the voxel grid: a downsampled cloud in a local frame.
 #[derive(Debug, Clone)]
@@ -22,6 +22,8 @@ pub struct VoxelisedScan {
     pub points_read: u64,
     /// Repair summary when the scan was a mesh.
     pub mesh_repair: Option<String>,
+    /// Each file streamed, with the points read from it, in order.
+    pub files: Vec<(PathBuf, u64)>,
 }
 
 /// Points per chunk handed from the reader to the voxel grid: several 50 000-point LAZ chunks,
@@ -44,23 +46,102 @@ pub fn voxelise_scan(
     max_voxels: usize,
     progress: &dyn Progress,
 ) -> Result<VoxelisedScan> {
+    voxelise_scans(&[path.to_path_buf()], voxel, max_voxels, progress)
+}
+
+/// Streams station files one after the other into one voxel grid, as [`voxelise_scan`] does
+/// one: the stations of a survey already registered to each other (one frame). The grid sees
+/// the files in the order given.
+pub fn voxelise_scans(
+    paths: &[PathBuf],
+    voxel: f64,
+    max_voxels: usize,
+    progress: &dyn Progress,
+) -> Result<VoxelisedScan> {
     let mut grid = VoxelGrid::new(voxel).with_max_voxels(max_voxels);
-    let mut mesh_repair = None;
-    let points_read = match read::open_scan(path)? {
-        Scan::Points(mut src) => {
-            progress.start("read", src.total_hint());
-            let n = if rayon::current_num_threads() > 1 {
-                stream_pipelined(src.as_mut(), &mut grid, progress)?
+    let single = paths.len() == 1;
+    if !single {
+        progress.start("read", total_hint(paths));
+    }
+    let (mut files, mut repairs) = (Vec::new(), Vec::new());
+    for (i, path) in paths.iter().enumerate() {
+        if !single {
+            progress.note(&format!(
+                "station {}/{}: {}",
+                i + 1,
+                paths.len(),
+                path.display()
+            ));
+        }
+        let (n, repair) = stream_file(path, voxel, single, &mut grid, progress)?;
+        if n == 0 {
+            return Err(Error::unusable(path, "the scan has no points"));
+        }
+        if let Some(r) = repair {
+            repairs.push(if single {
+                r
             } else {
-                stream_inline(src.as_mut(), &mut grid, progress)?
+                format!("{}: {r}", path.display())
+            });
+        }
+        files.push((path.clone(), n));
+    }
+    progress.finish("read");
+    Ok(VoxelisedScan {
+        voxel: grid.cell(),
+        cloud: grid.finish(),
+        points_read: files.iter().map(|f| f.1).sum(),
+        mesh_repair: (!repairs.is_empty()).then(|| repairs.join("; ")),
+        files,
+    })
+}
+
+/// Points the point-cloud files among `paths` say they hold, when every one says (headers
+/// only: meshes and text formats are not read twice).
+fn total_hint(paths: &[PathBuf]) -> Option<u64> {
+    paths.iter().try_fold(0u64, |sum, p| {
+        let n = match read::extension(p).as_str() {
+            "las" | "laz" => match read::open_scan(p).ok()? {
+                Scan::Points(src) => src.total_hint()?,
+                Scan::Mesh(_) => return None,
+            },
+            "e57" => read::e57::e57_scans(p)
+                .ok()?
+                .iter()
+                .map(|s| s.records)
+                .sum(),
+            _ => return None,
+        };
+        Some(sum + n)
+    })
+}
+
+/// One file into `grid`: its points read (or sampled on a mesh) and a mesh's repair summary.
+/// `start` starts the progress stage with the file's own point count.
+fn stream_file(
+    path: &Path,
+    voxel: f64,
+    start: bool,
+    grid: &mut VoxelGrid,
+    progress: &dyn Progress,
+) -> Result<(u64, Option<String>)> {
+    match read::open_scan(path)? {
+        Scan::Points(mut src) => {
+            if start {
+                progress.start("read", src.total_hint());
+            }
+            let n = if rayon::current_num_threads() > 1 {
+                stream_pipelined(src.as_mut(), grid, progress)?
+            } else {
+                stream_inline(src.as_mut(), grid, progress)?
             };
-            progress.finish("read");
-            n
+            Ok((n, None))
         }
         Scan::Mesh(m) => {
             let (mesh, stats) = crate::repair::repair(&m.mesh, &Default::default());
-            mesh_repair = Some(stats.to_string());
-            progress.start("read", None);
+            if start {
+                progress.start("read", None);
+            }
             let mut chunk = PointChunk::default();
             let mut n = 0u64;
             for_mesh_samples(&mesh, voxel / 2.0, READ_CHUNK, &mut chunk, |c| {
@@ -68,19 +149,9 @@ pub fn voxelise_scan(
                 grid.add_chunk(c);
                 progress.advance("read", c.len() as u64);
             });
-            progress.finish("read");
-            n
+            Ok((n, Some(stats.to_string())))
         }
-    };
-    if points_read == 0 {
-        return Err(Error::unusable(path, "the scan has no points"));
     }
-    Ok(VoxelisedScan {
-        voxel: grid.cell(),
-        cloud: grid.finish(),
-        points_read,
-        mesh_repair,
-    })
 }
 
 /// Reads and voxelises on the calling thread.

@@ -202,10 +202,7 @@ pub(crate) fn line_too_long(path: &Path, line: u64, max: usize) -> Error {
 /// ```
 pub fn open_scan(path: &Path) -> Result<Scan> {
     let ext = extension(path);
-    if !matches!(
-        ext.as_str(),
-        "las" | "laz" | "e57" | "ply" | "obj" | "xyz" | "txt" | "pts" | "csv"
-    ) {
+    if !is_scan_extension(path) {
         return Err(Error::format(
             path,
             format!("extension {ext:?} is not a scan format; supported: {SCAN_EXTENSIONS}"),
@@ -331,6 +328,14 @@ impl PointSource for MemoryPoints {
 }
 
 /// Lower-case extension of a path, "" when it has none.
+/// True when `path` has one of the [`SCAN_EXTENSIONS`] (any case).
+pub fn is_scan_extension(path: &Path) -> bool {
+    matches!(
+        extension(path).as_str(),
+        "las" | "laz" | "e57" | "ply" | "obj" | "xyz" | "txt" | "pts" | "csv"
+    )
+}
+
 pub(crate) fn extension(path: &Path) -> String {
     path.extension()
         .and_then(|e| e.to_str())

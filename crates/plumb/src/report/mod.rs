@@ -64,6 +64,18 @@ pub struct ScanInfo {
     pub points_read: u64,
     /// Points left after downsampling and outlier removal.
     pub points_used: u64,
+    /// The station files streamed, in order, when there was more than one.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub files: Vec<ScanFileInfo>,
+}
+
+/// One station file of a scan.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct ScanFileInfo {
+    /// Path.
+    pub path: String,
+    /// Points read from it (for a mesh: points sampled on it).
+    pub points_read: u64,
 }
 
 /// Registration result.
@@ -633,6 +645,7 @@ pub(crate) mod tests {
                 path: "/data/house.laz".into(),
                 points_read: 1000,
                 points_used: 900,
+                files: Vec::new(),
             },
             registration: RegistrationInfo {
                 transform: [
