@@ -111,9 +111,15 @@ def summary(path):
         ratio(f"plumb check laz {size}", f"plumb decode laz {size}", f"check LAZ / plumb decode LAZ ({size})")
         if f"plumb check las {size}" in rows:
             print(f"  peak RSS check LAS ({size}): {rows[f'plumb check las {size}']['rss']:.0f} MiB")
+    for lab in [l for l in rows if l.startswith("plumb check site")]:
+        size = lab.split()[-1]
+        ratio(lab, f"open3d readvoxel site {size}", f"check site / Open3D read+voxel ({size}; <= 0.7 wanted)")
+        print(f"  peak RSS check site ({size}): {rows[lab]['rss']:.0f} MiB (<= 1024 wanted)")
     ratio("cloudcompare sor", "plumb sor", "CloudCompare SOR / plumb SOR (wall, both include the read; >= 3 wanted)")
     ratio("open3d sor", "plumb sor", "Open3D SOR / plumb SOR (stage time)", key="stage")
-    ratio("open3d icp", "plumb icp", "Open3D ICP / plumb ICP (stage time; >= 2 wanted)", key="stage")
+    # plumb's figure is the registration `check` runs (pose search, settling, fine ICP), which
+    # finds the 2 deg / 25 cm offset with no initial pose; Open3D's refines from identity.
+    ratio("open3d icp", "plumb icp", "Open3D ICP from identity / plumb check's registration (stage time)", key="stage")
     sizes = sorted(
         (int(lab.split()[-1]), r["wall"]) for lab, r in rows.items() if lab.startswith("plumb check las")
     )

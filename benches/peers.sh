@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Times plumb against Open3D and CloudCompare on the same generated files, in one run.
 #
-#   bash benches/peers.sh                  # 40 M points (and 10 M, 20 M for scaling)
+#   bash benches/peers.sh                  # 40 M points (and 10 M, 20 M for scaling), and the
+#                                          # same 40 M over a denser site (ground 20 m out)
 #   PEERS_POINTS=2000000 PEERS_SCALING=1000000 PEERS_SOR_POINTS=1000000 bash benches/peers.sh
 #
 # Environment (all optional):
@@ -113,6 +114,14 @@ main() {
     run "plumb voxel las $POINTS" "$PEER" voxel "$d/las/scan.las"
     run "open3d readvoxel las $POINTS" "$VENV/bin/python" "$ROOT/benches/peers.py" readvoxel "$d/las/scan.las"
     run "open3d readvoxel laz $POINTS" "$VENV/bin/python" "$ROOT/benches/peers.py" readvoxel "$d/laz/scan.laz"
+
+    # A denser site: the same building with the ground scanned 20 m out (about 3x the voxels):
+    # what the memory budget is for. Its verdict should be the bench's.
+    local site=$DATA/site_$POINTS
+    [ -f "$site/las/scan.las" ] || "$PEER" gen-site "$site" "$POINTS" 20 >&2
+    run "plumb check site $POINTS" "$PLUMB" check --no-progress --design "$site/las/design.obj" \
+        --zones "$site/las/zones.obj" --scan "$site/las/scan.las" --out "$site/las/out"
+    run "open3d readvoxel site $POINTS" "$VENV/bin/python" "$ROOT/benches/peers.py" readvoxel "$site/las/scan.las"
 
     local sor=$DATA/sor_$SOR_POINTS.ply
     [ -f "$sor" ] || "$PEER" gen-sor "$sor" "$SOR_POINTS" >&2

@@ -2,12 +2,13 @@
 //!
 //! ```text
 //! cargo run --release --example peer -- gen DIR POINTS      # DIR/las/scan.las, DIR/laz/scan.laz (+ design)
+//! cargo run --release --example peer -- gen-site DIR POINTS [REACH]  # the same, ground REACH m out
 //! cargo run --release --example peer -- gen-sor FILE.ply POINTS
 //! cargo run --release --example peer -- gen-icp DIR POINTS  # DIR/icp_src.ply, icp_tgt.ply, icp_truth.txt
 //! cargo run --release --example peer -- decode FILE         # read + count, nothing else
 //! cargo run --release --example peer -- voxel FILE [CELL]   # read + voxel grid
 //! cargo run --release --example peer -- sor FILE [K SIGMA]  # statistical outlier removal alone
-//! cargo run --release --example peer -- icp SRC TGT [TRUTH] # point-to-plane ICP from identity
+//! cargo run --release --example peer -- icp SRC TGT [TRUTH] # check's registration (pose search + ICP)
 //! ```
 //!
 //! Each prints one line `RESULT key=value ...`; times cover the stage after its input is in memory
@@ -19,8 +20,8 @@ use plumb::clean::voxel::VoxelGrid;
 use plumb::cloud::{PointChunk, PointCloud};
 use plumb::geom::{Isometry3, Point3, UnitVector3, Vector3};
 use plumb::read::{open_scan, read_all_points, Scan};
-use plumb::register::icp::{icp_multires, IcpParams};
 use plumb::register::target::Target;
+use plumb::register::{register_candidates, RegisterOptions};
 use plumb::spatial::Knn;
 use plumb_synth::files::{write_case, ScanKind};
 use plumb_synth::{sample_scan, thesis_case, Pose, ScanOptions};
@@ -45,6 +46,7 @@ fn main() -> Res<()> {
     };
     match arg(0)? {
         "gen" => gen(Path::new(arg(1)?), num(2, 40e6)? as usize),
+        "gen-site" => gen_site(Path::new(arg(1)?), num(2, 40e6)? as usize, num(3, 20.0)?),
         "gen-sor" => gen_sor(Path::new(arg(1)?), num(2, 5e6)? as usize),
         "gen-icp" => gen_icp(Path::new(arg(1)?), num(2, 2e6)? as usize),
         "decode" => decode(Path::new(arg(1)?)),
@@ -77,6 +79,25 @@ fn gen(dir: &Path, points: usize) -> Res<()> {
         let files = write_case(&dir.join(sub), &case, &Pose::georeferenced(), kind, &opts)?;
         println!("RESULT wrote={}", files.scan.display());
     }
+    Ok(())
+}
+
+/// The same building as [`gen`] in a denser site: the ground scanned `reach` metres out
+/// (a street, not an apron), so that the voxels are three times the bench's; LAS only.
+fn gen_site(dir: &Path, points: usize, reach: f64) -> Res<()> {
+    let case = thesis_case(2);
+    let opts = ScanOptions {
+        ground_reach_m: reach,
+        ..scan_options(points, 7)
+    };
+    let files = write_case(
+        &dir.join("las"),
+        &case,
+        &Pose::georeferenced(),
+        ScanKind::Las,
+        &opts,
+    )?;
+    println!("RESULT wrote={}", files.scan.display());
     Ok(())
 }
 
@@ -222,22 +243,25 @@ fn run_icp(src_path: &Path, tgt_path: &Path, truth: Option<PathBuf>) -> Res<()> 
         points: tgt,
     };
     let prep = t.elapsed().as_secs_f64();
-    // Coarse levels on ~12 k points: enough to find the surfaces, as the pipeline's fine
-    // stage does with its subsample.
-    let coarse_points = std::env::var("ICP_COARSE_POINTS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(12_000);
-    let r = icp_multires(
-        &src,
-        &[],
-        &[],
-        &target,
-        &tree,
-        Isometry3::identity(),
-        &IcpParams::default(),
-        coarse_points,
-    );
+    // The path `plumb check` runs: the source's normals and open sides, its subsamples, the
+    // pose search (no initial pose is used: the 2° and 25 cm perturbation is found, not
+    // refined), the settling of the candidates and the fine point-to-plane ICP, with the
+    // check's own options at 2 cm voxels. (Its refinement alone, `--scan-in-design-frame`,
+    // expects a pose within centimetres and does not reach this one.)
+    let scan = PointCloud {
+        positions: src,
+        ..Default::default()
+    };
+    let opts = RegisterOptions {
+        scan_path: src_path.to_path_buf(),
+        facing_cell: 0.04,
+        ..Default::default()
+    };
+    let r = register_candidates(&scan, &target, &opts)?
+        .into_iter()
+        .next()
+        .ok_or("registration found no pose")?;
+    let src = scan.positions;
     let secs = t.elapsed().as_secs_f64();
     let m = r.transform.to_homogeneous();
     let flat: Vec<String> = m.transpose().iter().map(|v| format!("{v:.9}")).collect();

@@ -76,8 +76,9 @@ enum Cmd {
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
-        /// Memory budget for the stages after the voxel grid, e.g. 1GiB, 800MiB, 2G (a bare
-        /// number is MiB): a denser scan is worked at a coarser voxel, which the report records.
+        /// Memory budget for the scan's points, in the voxel grid and every stage after it, e.g.
+        /// 1GiB, 800MiB, 2G (a bare number is MiB): a denser or larger scan is worked at a
+        /// coarser voxel, which the report records.
         #[arg(long, default_value = "1GiB", value_parser = parse_memory)]
         memory: u64,
     },

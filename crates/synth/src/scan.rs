@@ -36,8 +36,11 @@ pub struct ScanOptions {
     pub clutter: bool,
     /// Fraction of the visible samples removed by larger blockers (contiguous patches).
     pub extra_occlusion: f64,
-    /// A ground ring at the slab's bottom level from the outline to 4 m out.
+    /// A ground ring at the slab's bottom level from the outline to `ground_reach_m` out.
     pub ground: bool,
+    /// How far out from the outline the ground ring reaches, m (4 m: the apron a check
+    /// sees; a site scan reaches the street, 20-30 m).
+    pub ground_reach_m: f64,
     /// Random seed; equal seeds give equal scans.
     pub seed: u64,
 }
@@ -52,6 +55,7 @@ impl Default for ScanOptions {
             clutter: false,
             extra_occlusion: 0.0,
             ground: false,
+            ground_reach_m: 4.0,
             seed: 1,
         }
     }
@@ -285,7 +289,8 @@ pub fn sample_scan(built: &Building, pose: &Pose, opts: &ScanOptions) -> Sampled
         .stations
         .clone()
         .unwrap_or_else(|| default_stations(built));
-    let rects = scanned_rects(built, &skin, &clutter, opts.ground);
+    let ground = opts.ground.then_some(opts.ground_reach_m);
+    let rects = scanned_rects(built, &skin, &clutter, ground);
     let cdf = area_cdf(&rects);
     let blockers = blockers(built, &clutter);
 
@@ -342,12 +347,12 @@ pub fn sample_scan(built: &Building, pose: &Pose, opts: &ScanOptions) -> Sampled
 }
 
 /// Every rectangle a sample may fall on: the skin, the clutter boxes' faces and, with
-/// `ground`, a 4 m apron of ground around the building.
+/// `ground`, an apron of ground that far around the building.
 fn scanned_rects(
     built: &Building,
     skin: &[SkinSurface],
     clutter: &[(String, Aabb)],
-    ground: bool,
+    ground: Option<f64>,
 ) -> Vec<SRect> {
     let mut rects = Vec::new();
     for (i, s) in skin.iter().enumerate() {
@@ -363,13 +368,13 @@ fn scanned_rects(
         box_rects(b, SRC_CLUTTER, &mut rects);
     }
     let env = built.outline.aabb();
-    if ground {
+    if let Some(g) = ground {
         let (x0, x1, y0, y1, z) = (env.min.x, env.max.x, env.min.y, env.max.y, env.min.z);
         for r in [
-            [[x0 - 4.0, x1 + 4.0], [y0 - 4.0, y0]],
-            [[x0 - 4.0, x1 + 4.0], [y1, y1 + 4.0]],
-            [[x0 - 4.0, x0], [y0, y1]],
-            [[x1, x1 + 4.0], [y0, y1]],
+            [[x0 - g, x1 + g], [y0 - g, y0]],
+            [[x0 - g, x1 + g], [y1, y1 + g]],
+            [[x0 - g, x0], [y0, y1]],
+            [[x1, x1 + g], [y0, y1]],
         ] {
             rects.push(SRect {
                 axis: 2,

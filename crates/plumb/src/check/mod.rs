@@ -49,8 +49,9 @@ pub struct CheckOptions {
     pub scan_in_design_frame: bool,
     /// The part of the design the verdict is about (`--scope`); the whole design by default.
     pub scope: Scope,
-    /// Memory budget for the stages after the voxel grid, bytes (`--memory`): a scan that
-    /// would need more is worked at a coarser voxel ([`crate::clean::resolution`]).
+    /// Memory budget for the scan's points, in the voxel grid and every stage after it, bytes
+    /// (`--memory`): a scan that would need more is worked at a coarser voxel
+    /// ([`crate::clean::resolution`]).
     pub memory_budget: u64,
 }
 

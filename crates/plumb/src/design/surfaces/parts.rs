@@ -44,21 +44,42 @@ pub(super) fn open_tiny(mp: &MultiPolygon<f64>, min_area: f64) -> MultiPolygon<f
     )
 }
 
-/// The parts of at least `min_area`, their rings without vertices within [`NOISE`] of the
-/// chord between their neighbours, and without rings of fewer than three distinct points.
+/// The parts of at least `min_area`, without rings of fewer than three distinct points; a part
+/// whose outline is float noise (most of its edges under [`NOISE`]) loses the vertices within
+/// `NOISE` of the chord between their neighbours (Douglas-Peucker). Only such parts: on a
+/// true outline with a hairline sliver along one side (a slab edge face and a 30 nm strip
+/// the length of the slab), Douglas-Peucker folds the sliver into a spike that i_overlay's
+/// offset then drops with the whole face.
 fn denoise(mp: &MultiPolygon<f64>, min_area: f64) -> MultiPolygon<f64> {
     use geo::Simplify;
     MultiPolygon::new(
         mp.0.iter()
             .filter(|p| p.unsigned_area() >= min_area)
             .map(|p| {
-                let (ext, holes) = p.simplify(NOISE).into_inner();
+                let p = if is_noise(p.exterior()) {
+                    p.simplify(NOISE)
+                } else {
+                    p.clone()
+                };
+                let (ext, holes) = p.into_inner();
                 // i_overlay's offset indexes past the end of an empty ring.
                 Polygon::new(ext, holes.into_iter().filter(|h| h.0.len() >= 4).collect())
             })
             .filter(|p| p.exterior().0.len() >= 4)
             .collect(),
     )
+}
+
+/// True when most of the ring's edges are shorter than [`NOISE`]: no design draws that, the
+/// boolean difference leaves it where faces over a plane almost meet.
+fn is_noise(ring: &LineString<f64>) -> bool {
+    let mut edges: Vec<f64> = ring
+        .lines()
+        .map(|l| (l.end - l.start).x.hypot((l.end - l.start).y))
+        .collect();
+    let mid = edges.len() / 2;
+    let (_, median, _) = edges.select_nth_unstable_by(mid, f64::total_cmp);
+    *median < NOISE
 }
 
 /// Deviation from a straight edge that is float noise, m: 0.1 µm.
@@ -186,11 +207,12 @@ mod tests {
         LineString::from(pts.to_vec())
     }
 
-    /// A 1 m square whose bottom edge is 20,000 vertices of 20 nm float jitter.
+    /// A 1 m square whose bottom edge runs through 20,000 vertices of 20 nm float jitter, 50 nm
+    /// apart (the residue of a plane that faces over it hide all but for hairline gaps).
     fn noisy_square() -> Polygon<f64> {
         let mut pts = vec![(0.0, 0.0)];
         for i in 1..20_000 {
-            let x = i as f64 / 20_000.0;
+            let x = i as f64 * 5e-8;
             pts.push((x, if i % 2 == 0 { 2e-8 } else { -2e-8 }));
         }
         pts.extend([(1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (0.0, 0.0)]);
@@ -206,6 +228,34 @@ mod tests {
         let out = open_tiny(&mp, 1e-4);
         assert_eq!(out.0.len(), 1);
         assert!((out.unsigned_area() - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_face_with_a_hairline_sliver_along_it_is_kept() {
+        // A slab edge face 5.12 x 0.255 m, and a 30 nm strip along its foot the whole 15.31 m
+        // of the slab (ground seed 42): Douglas-Peucker would fold the strip into a spike and
+        // the offset drop the face with it.
+        let (y0, y1) = (-0.127_500_01, 0.127_5);
+        let face = Polygon::new(
+            ring(&[
+                (-7.655, y0),
+                (-7.655, y0 - 1.5e-8),
+                (7.655, y0 - 1.5e-8),
+                (7.655, y0 + 1.5e-8),
+                (1.935, y0 + 1.5e-8),
+                (1.935, y1),
+                (-3.185, y1),
+                (-3.185, y0),
+                (-7.655, y0),
+            ]),
+            vec![],
+        );
+        let out = open_tiny(&MultiPolygon::new(vec![face]), 1e-4);
+        assert!(
+            (out.unsigned_area() - 1.3056).abs() < 1e-4,
+            "{}",
+            out.unsigned_area()
+        );
     }
 
     #[test]
