@@ -57,6 +57,11 @@ pub struct SurfaceOptions {
     pub coplanar_dist: f64,
     /// Visible parts smaller than this are dropped, m² (1 cm²).
     pub min_area: f64,
+    /// Deviation from a straight edge that is float noise, m (0.1 µm, a hundredth of the
+    /// 10 µm opening that splits touching parts): outline vertices within it of the chord
+    /// between their neighbours are dropped, and an outline whose edges are mostly shorter is
+    /// the residue of a plane hidden all but for hairline gaps.
+    pub noise: f64,
 }
 
 impl Default for SurfaceOptions {
@@ -66,6 +71,7 @@ impl Default for SurfaceOptions {
             coplanar_angle_deg: 0.5,
             coplanar_dist: 0.0005,
             min_area: 1e-4,
+            noise: 1e-7,
         }
     }
 }
@@ -138,10 +144,7 @@ pub fn visible_surfaces(design: &Design, opts: &SurfaceOptions) -> Vec<Surface> 
         cancel_internal_faces(&mut regions, opts);
         let mut surfaces = Vec::new();
         for reg in &regions {
-            let visible = open_tiny(
-                &subtract_hidden(reg, ei, &solids, &tree, opts),
-                opts.min_area,
-            );
+            let visible = open_tiny(&subtract_hidden(reg, ei, &solids, &tree, opts), opts);
             for poly in visible.0 {
                 if let Some(s) = build_surface(&poly, reg, ei, &origin, opts) {
                     surfaces.push(s);

@@ -17,12 +17,12 @@ use geo::{Area, Centroid, Coord, LineString, MultiPolygon, Polygon};
 /// 18,656 parts, one a 0.6 m crumb of 32,801 vertices with a 40 nm median edge, 13 s):
 /// - parts under `min_area` are dropped: an opening only removes area, so nothing they become
 ///   could pass `build_surface`'s own `min_area` test;
-/// - vertices within [`NOISE`] of the chord between their neighbours are dropped
+/// - vertices within `noise` of the chord between their neighbours are dropped
 ///   (Douglas-Peucker), a hundredth of the opening, as `drop_collinear` drops them afterwards.
-pub(super) fn open_tiny(mp: &MultiPolygon<f64>, min_area: f64) -> MultiPolygon<f64> {
+pub(super) fn open_tiny(mp: &MultiPolygon<f64>, opts: &SurfaceOptions) -> MultiPolygon<f64> {
     use geo::algorithm::buffer::{Buffer, BufferStyle, LineJoin};
     const D: f64 = 1e-5;
-    let mp = denoise(mp, min_area);
+    let mp = denoise(mp, opts);
     if mp.0.is_empty() {
         return mp;
     }
@@ -36,8 +36,11 @@ pub(super) fn open_tiny(mp: &MultiPolygon<f64>, min_area: f64) -> MultiPolygon<f
             .map(|p| {
                 let (ext, holes) = p.into_inner();
                 Polygon::new(
-                    drop_collinear(&ext),
-                    holes.iter().map(drop_collinear).collect(),
+                    drop_collinear(&ext, opts.noise),
+                    holes
+                        .iter()
+                        .map(|h| drop_collinear(h, opts.noise))
+                        .collect(),
                 )
             })
             .collect(),
@@ -45,19 +48,19 @@ pub(super) fn open_tiny(mp: &MultiPolygon<f64>, min_area: f64) -> MultiPolygon<f
 }
 
 /// The parts of at least `min_area`, without rings of fewer than three distinct points; a part
-/// whose outline is float noise (most of its edges under [`NOISE`]) loses the vertices within
-/// `NOISE` of the chord between their neighbours (Douglas-Peucker). Only such parts: on a
+/// whose outline is float noise (most of its edges under `noise`) loses the vertices within
+/// `noise` of the chord between their neighbours (Douglas-Peucker). Only such parts: on a
 /// true outline with a hairline sliver along one side (a slab edge face and a 30 nm strip
 /// the length of the slab), Douglas-Peucker folds the sliver into a spike that i_overlay's
 /// offset then drops with the whole face.
-fn denoise(mp: &MultiPolygon<f64>, min_area: f64) -> MultiPolygon<f64> {
+fn denoise(mp: &MultiPolygon<f64>, opts: &SurfaceOptions) -> MultiPolygon<f64> {
     use geo::Simplify;
     MultiPolygon::new(
         mp.0.iter()
-            .filter(|p| p.unsigned_area() >= min_area)
+            .filter(|p| p.unsigned_area() >= opts.min_area)
             .map(|p| {
-                let p = if is_noise(p.exterior()) {
-                    p.simplify(NOISE)
+                let p = if is_noise(p.exterior(), opts.noise) {
+                    p.simplify(opts.noise)
                 } else {
                     p.clone()
                 };
@@ -70,23 +73,20 @@ fn denoise(mp: &MultiPolygon<f64>, min_area: f64) -> MultiPolygon<f64> {
     )
 }
 
-/// True when most of the ring's edges are shorter than [`NOISE`]: no design draws that, the
+/// True when most of the ring's edges are shorter than `noise`: no design draws that, the
 /// boolean difference leaves it where faces over a plane almost meet.
-fn is_noise(ring: &LineString<f64>) -> bool {
+fn is_noise(ring: &LineString<f64>, noise: f64) -> bool {
     let mut edges: Vec<f64> = ring
         .lines()
         .map(|l| (l.end - l.start).x.hypot((l.end - l.start).y))
         .collect();
     let mid = edges.len() / 2;
     let (_, median, _) = edges.select_nth_unstable_by(mid, f64::total_cmp);
-    *median < NOISE
+    *median < noise
 }
 
-/// Deviation from a straight edge that is float noise, m: 0.1 µm.
-const NOISE: f64 = 1e-7;
-
 /// The closed ring without vertices that lie within 0.1 µm of the line through their neighbours.
-fn drop_collinear(ring: &LineString<f64>) -> LineString<f64> {
+fn drop_collinear(ring: &LineString<f64>, noise: f64) -> LineString<f64> {
     let mut pts: Vec<Coord<f64>> = ring.0.clone();
     if pts.len() > 1 && pts.first() == pts.last() {
         pts.pop();
@@ -104,7 +104,7 @@ fn drop_collinear(ring: &LineString<f64>) -> LineString<f64> {
             } else {
                 (ux * ux + uy * uy).sqrt()
             };
-            if off < NOISE {
+            if off < noise {
                 pts.remove(i);
                 changed = true;
                 break;
@@ -222,10 +222,10 @@ mod tests {
     #[test]
     fn float_jitter_along_an_edge_never_reaches_the_offset() {
         let mp = MultiPolygon::new(vec![noisy_square()]);
-        let clean = denoise(&mp, 1e-4);
+        let clean = denoise(&mp, &SurfaceOptions::default());
         let n = clean.0[0].exterior().0.len();
         assert!(n <= 6, "{n} vertices of a square go to the offset");
-        let out = open_tiny(&mp, 1e-4);
+        let out = open_tiny(&mp, &SurfaceOptions::default());
         assert_eq!(out.0.len(), 1);
         assert!((out.unsigned_area() - 1.0).abs() < 1e-6);
     }
@@ -250,7 +250,7 @@ mod tests {
             ]),
             vec![],
         );
-        let out = open_tiny(&MultiPolygon::new(vec![face]), 1e-4);
+        let out = open_tiny(&MultiPolygon::new(vec![face]), &SurfaceOptions::default());
         assert!(
             (out.unsigned_area() - 1.3056).abs() < 1e-4,
             "{}",
@@ -269,7 +269,10 @@ mod tests {
             ring(&[(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (0.0, 0.0)]),
             vec![LineString::new(vec![]), ring(&[(0.5, 0.5), (0.5, 0.5)])],
         );
-        let out = open_tiny(&MultiPolygon::new(vec![crumb, degenerate_hole]), 1e-4);
+        let out = open_tiny(
+            &MultiPolygon::new(vec![crumb, degenerate_hole]),
+            &SurfaceOptions::default(),
+        );
         assert_eq!(out.0.len(), 1);
         assert!((out.unsigned_area() - 1.0).abs() < 1e-6);
     }
